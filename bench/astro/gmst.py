@@ -1,0 +1,52 @@
+"""Greenwich Mean Sidereal Time: the paper's onboard form and the IAU-82 reference."""
+
+import math
+
+import erfa
+
+from bench.astro.constants import (
+    DAYS_PER_JULIAN_CENTURY,
+    JD_J2000,
+    SECONDS_PER_DAY,
+    W_EARTH_RADPS,
+)
+from bench.astro.time import Epoch
+
+_TWO_PI = 2.0 * math.pi
+_RAD_PER_SECOND_OF_TIME = _TWO_PI / SECONDS_PER_DAY  # 1 s of time = 15 arcsec
+
+
+def gmst_paper_rad(epoch: Epoch) -> float:
+    """Onboard GMST (rad, in [0, 2π)): the paper's Eqs. 41-43, corrected per DESIGN §5.
+
+    - Eq. 41: ``T0 = (JD_UT1(0h) - 2451545.0) / 36525`` — J2000 is JD 2451545.0 (printed
+      2451535) and T0 is taken at 0h UT1 of the date, not at the current instant.
+    - Eq. 42: ``θ0 = 24110.54841 + 8640184.812866 T0 + 0.093104 T0² - 6.2e-6 T0³``, in
+      *seconds of time* (IAU-82 GMST at 0h UT1, Vallado 4th ed. section 3.5), reduced
+      mod 86400 and turned into radians (×2π/86400).
+    - Eq. 43: ``θ = θ0 + ω⊕ Δt`` with ω⊕ = 7.2921158553e-5 rad/s (printed 7.29211510e-5)
+      and Δt the UT1 seconds since 0h UT1.
+
+    It differs from ``gmst82_rad`` only by the dropped T² terms' variation within a day and
+    the 5.9e-11 T term of the rate: below 1e-8 deg over 1950-2050 (tested at Vallado
+    Example 3-5). It ignores precession-nutation, so as an Earth-orientation model it is off
+    by ~0.36 deg in 2026 (see frames.R_ecef_eci_gmst).
+
+    >>> round(math.degrees(gmst_paper_rad(Epoch.from_utc(1992, 8, 20, 12, 14))), 6)
+    152.578788
+    """
+    u1, u2 = epoch.ut1()
+    iy, im, iday, fd = erfa.jd2cal(u1, u2)
+    d0a, d0b = erfa.cal2jd(iy, im, iday)  # 0h UT1 of the date, as (2400000.5, MJD)
+    t0 = ((float(d0a) - JD_J2000) + float(d0b)) / DAYS_PER_JULIAN_CENTURY
+    theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
+    theta0 = math.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
+    dt_s = float(fd) * SECONDS_PER_DAY
+    return (theta0 + W_EARTH_RADPS * dt_s) % _TWO_PI
+
+
+def gmst82_rad(epoch: Epoch) -> float:
+    """IAU-1982 GMST (rad, in [0, 2π)) at the epoch's UT1: SOFA ``iauGmst82``, the same
+    expression as Vallado 4th ed. Eq. 3-47 (``67310.54841 + (876600 h + 8640184.812866) T
+    + 0.093104 T² - 6.2e-6 T³`` seconds, T in UT1 Julian centuries from J2000)."""
+    return float(erfa.gmst82(*epoch.ut1()))
