@@ -318,6 +318,17 @@ class Plant:
         mujoco.mj_subtreeVel(self.model, self.data)
         return self.data.subtree_angmom[self.bus_id].copy()
 
+    def gravity_torque_about_com_body_Nm(self) -> np.ndarray:
+        """Gravity torque (gravity gradient + tidal) on bus + wheels about their CoM, body
+        axes, from the callback's generalised forces at the current derived state (call
+        `forward()` first). The rotation dofs carry the moment about the bus origin o; the
+        moment about the CoM c is that minus (c - o) x F."""
+        d, v, b = self.data, self._bus_v, self.bus_id
+        R = d.xmat[b].reshape(3, 3)
+        arm_body = R.T @ (d.subtree_com[b] - d.xpos[b])
+        force_body = R.T @ d.qfrc_passive[v:v + 3]
+        return d.qfrc_passive[v + 3:v + 6] - np.cross(arm_body, force_body)
+
     def external_torque_body_Nm(self) -> np.ndarray:
         """Gravity-gradient (and tidal) torque on the spacecraft about the bus origin, body
         axes, at the current state: the callback's generalised force on the bus rotation dofs.

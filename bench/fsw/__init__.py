@@ -1,0 +1,1 @@
+"""Flight software. Sees measurement messages only; never imports mujoco or the plant."""

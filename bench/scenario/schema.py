@@ -1,0 +1,160 @@
+"""The scenario schema (v1): one dataclass per TOML table, SI values inside.
+
+Keys in the file carry their unit (``altitude_km``, ``rate_body_deg_s``); `fields.key` converts
+each once at load. Defaults are the paper's (DESIGN §2) or stated assumptions. docs/scenarios.md
+documents every key with an annotated example.
+"""
+
+import math
+import typing
+from dataclasses import dataclass
+
+from bench.scenario.fields import key
+
+DEG = math.pi / 180.0
+RPM = 2.0 * math.pi / 60.0
+TABLE_XVII_DIAG_KGM2 = (3.78, 3.80, 1.21)
+
+
+@dataclass(frozen=True)
+class Meta:
+    name: str = key("name", doc="scenario id, versioned: <what>_v<N>")
+    description: str = key("description", doc="what the scenario verifies, one paragraph")
+    seed: int = key("seed", 0, lo=0, doc="random seed (noise, dispersions)")
+
+
+@dataclass(frozen=True)
+class Time:
+    epoch_utc: str = key("epoch_utc", doc="start epoch, ISO 8601 UTC, e.g. 2026-03-20T12:00:00Z")
+    duration_s: float = key("duration_s", lo=0.0, lo_open=True, hi=30 * 86400.0,
+                            doc="simulated duration")
+    physics_step_s: float = key("physics_step_s", 0.1, lo=0.0, lo_open=True, hi=10.0,
+                                doc="MuJoCo RK4 step")
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Task periods; each must be a whole multiple of the physics step."""
+
+    environment_period_s: float = key("environment_period_s", 1.0, lo=0.0, lo_open=True,
+                                      hi=3600.0, doc="environment models (field, sun)")
+    fsw_period_s: float = key("fsw_period_s", 1.0, lo=0.0, lo_open=True, hi=3600.0,
+                              doc="flight-software control cycle")
+    record_period_s: float = key("record_period_s", 1.0, lo=0.0, lo_open=True, hi=3600.0,
+                                 doc="in-memory samples the checks are evaluated on")
+    telemetry_period_s: float = key("telemetry_period_s", 10.0, lo=0.0, lo_open=True,
+                                    hi=3600.0, doc="MCAP telemetry decimation")
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """Classical elements (altitude or semi-major axis) or an ECI state, not both."""
+
+    altitude_m: float | None = key("altitude_km", None, scale=1e3, lo=100.0, hi=100000.0,
+                                   doc="circular-orbit altitude above R_E = 6378.137 km "
+                                       "(sets a = R_E + h)")
+    semi_major_axis_m: float | None = key("semi_major_axis_km", None, scale=1e3, lo=6478.0,
+                                          hi=500000.0, doc="semi-major axis")
+    eccentricity: float = key("eccentricity", 0.0, lo=0.0, hi=1.0, hi_open=True)
+    inclination_rad: float = key("inclination_deg", 0.0, scale=DEG, lo=0.0, hi=180.0)
+    raan_rad: float = key("raan_deg", 0.0, scale=DEG, lo=-360.0, hi=360.0)
+    arg_perigee_rad: float = key("arg_perigee_deg", 0.0, scale=DEG, lo=-360.0, hi=360.0)
+    true_anomaly_rad: float = key("true_anomaly_deg", 0.0, scale=DEG, lo=-360.0, hi=360.0)
+    r_eci_m: tuple[float, float, float] | None = key("r_eci_km", None, scale=1e3,
+                                                     doc="ECI (GCRF) position")
+    v_eci_mps: tuple[float, float, float] | None = key("v_eci_km_s", None, scale=1e3,
+                                                       doc="ECI (GCRF) velocity")
+
+
+@dataclass(frozen=True)
+class Attitude:
+    reference: str = key("reference", "lvlh", choices=("lvlh", "eci"),
+                         doc="frame the initial attitude is given in")
+    euler321_rad: tuple[float, float, float] = key(
+        "euler321_deg", (0.0, 0.0, 0.0), scale=DEG, lo=-360.0, hi=360.0,
+        doc="[roll, pitch, yaw] 3-2-1 angles of body relative to the reference frame")
+    rate_body_radps: tuple[float, float, float] = key(
+        "rate_body_deg_s", (0.0, 0.0, 0.0), scale=DEG, lo=-180.0, hi=180.0,
+        doc="body rate relative to ECI, body axes")
+    wheel_speed_radps: tuple[float, float, float] = key(
+        "wheel_speed_rpm", (0.0, 0.0, 0.0), scale=RPM, lo=-20000.0, hi=20000.0,
+        doc="initial wheel speeds relative to the bus")
+
+
+@dataclass(frozen=True)
+class Spacecraft:
+    inertia_kgm2: tuple[float, ...] = key(
+        "inertia_kgm2", TABLE_XVII_DIAG_KGM2, doc="total inertia with wheels about the CoM, "
+        "body axes: [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] (paper Table XVII)")
+    mass_kg: float = key("mass_kg", 70.0, lo=1.0, hi=1000.0, doc="total mass (assumption)")
+    com_offset_m: tuple[float, float, float] = key(
+        "com_offset_m", (0.0, 0.0, 0.0), lo=-0.5, hi=0.5,
+        doc="system CoM offset from the bus frame origin, body axes")
+
+
+@dataclass(frozen=True)
+class Cubesat:
+    enabled: bool = key("enabled", False, doc="fly the target CubeSat as a second free body")
+    offset_lvlh_m: tuple[float, float, float] = key(
+        "offset_lvlh_m", (-100.0, 0.0, 0.0), lo=-1e5, hi=1e5,
+        doc="initial position relative to Prox-1, LVLH axes")
+    velocity_lvlh_mps: tuple[float, float, float] = key(
+        "velocity_lvlh_mps", (0.0, 0.0, 0.0), lo=-100.0, hi=100.0,
+        doc="initial velocity relative to Prox-1 (rotating LVLH frame), LVLH axes")
+
+
+@dataclass(frozen=True)
+class Environment:
+    gravity: bool = key("gravity", True, doc="central (point-mass) gravity")
+    j2: bool = key("j2", True, doc="J2 zonal term")
+    gravity_gradient: bool = key("gravity_gradient", True, doc="gravity-gradient torque (Eq. 5)")
+
+
+@dataclass(frozen=True)
+class Fsw:
+    entry: str = key("entry", "bench.fsw.null:NullFlightSoftware",
+                     doc="flight software to fly, package.module:Class (docs/fsw.md)")
+    config: dict = key("config", default_factory=dict,
+                       doc="table handed to the flight software's Config")
+
+
+@dataclass(frozen=True)
+class Event:
+    t_s: float = key("t_s", lo=0.0, doc="simulated time of the event")
+    action: str = key("action", choices=("mode", "set"),
+                      doc="mode: command an FSW mode; set: change a parameter")
+    target: str = key("target", doc="mode name, or the key path of the parameter to set")
+    value: typing.Any = key("value", None, doc="new value for set")
+
+
+@dataclass(frozen=True)
+class Window:
+    from_s: float = key("from_s", 0.0, lo=0.0, doc="window start (sim time)")
+    to_s: float | None = key("to_s", None, lo=0.0, doc="window end; default the end of run")
+    mode: str | None = key("mode", None, doc="only samples where the FSW is in this mode")
+
+
+@dataclass(frozen=True)
+class Check:
+    requirement: str = key("requirement", doc="requirement id, e.g. ADC-2")
+    metric: str = key("metric", doc="metric name (docs/scenarios.md, Metrics)")
+    comparator: str = key("comparator", choices=("<", "<=", ">", ">="))
+    threshold: float = key("threshold", doc="in `unit`")
+    unit: str = key("unit", doc="unit of threshold and reported value")
+    description: str = key("description", "", doc="what the check shows")
+    window: Window = key("window", default_factory=Window)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    scenario: Meta = key("scenario")
+    time: Time = key("time")
+    orbit: Orbit = key("orbit")
+    checks: list[Check] = key("checks", doc="pass/fail checks ([[checks]] tables)")
+    rates: Rates = key("rates", default_factory=Rates)
+    attitude: Attitude = key("attitude", default_factory=Attitude)
+    spacecraft: Spacecraft = key("spacecraft", default_factory=Spacecraft)
+    cubesat: Cubesat = key("cubesat", default_factory=Cubesat)
+    environment: Environment = key("environment", default_factory=Environment)
+    fsw: Fsw = key("fsw", default_factory=Fsw)
+    events: list[Event] = key("events", default_factory=list)

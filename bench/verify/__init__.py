@@ -1,0 +1,1 @@
+"""Requirement checks, verdicts and reports."""
