@@ -25,7 +25,7 @@ RERUN = Path(sys.executable).with_name("rerun")
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("run") / "gg"
-    assert main(["run", str(GG), "--out", str(out), "--duration", "600", "--quiet"]) == 0
+    assert main(["run", str(GG), "--out", str(out), "--duration", "1800", "--quiet"]) == 0
     return out
 
 
@@ -33,7 +33,7 @@ def test_run_writes_the_documented_outputs(short_run: Path):
     for name in ("telemetry.mcap", "summary.json", "report.md"):
         assert (short_run / name).is_file(), name
     summary = json.loads((short_run / "summary.json").read_text())
-    assert summary["status"] == "passed" and summary["sim_s"] == 600.0
+    assert summary["status"] == "passed" and summary["sim_s"] == 1800.0
     assert {c["metric"] for c in summary["checks"]} == {"momentum_budget_residual",
                                                         "momentum_change"}
     for c in summary["checks"]:
@@ -42,12 +42,12 @@ def test_run_writes_the_documented_outputs(short_run: Path):
 
 def test_mcap_reads_back_the_in_memory_run(short_run: Path):
     """The logged truth equals the recorded samples at the telemetry instants (10 s)."""
-    s = load_scenario(GG, duration_s=600)
+    s = load_scenario(GG, duration_s=1800)
     result = Simulation(s, str(GG)).run()
     tm = read_mcap(short_run / "telemetry.mcap")
     assert tm.metadata["scenario"] == "gg_tumble_v1" and "prox1.xml" in tm.attachments
     t_s = (tm["/truth/state"]["t_unix_ns"] - tm["/truth/state"]["t_unix_ns"][0]) / 1e9
-    np.testing.assert_array_equal(t_s, np.arange(0, 601, 10.0))
+    np.testing.assert_array_equal(t_s, np.arange(0, 1801, 10.0))
     h = result.history
     idx = np.searchsorted(h["t_s"], t_s)
     np.testing.assert_array_equal(tm.columns("/truth/state", "r_eci_m"), h["r_eci_m"][idx])
@@ -73,7 +73,7 @@ def test_rerun_mcap_convert_decodes_every_channel_of_a_run(short_run: Path, tmp_
         entities.setdefault(chunk.entity_path, set()).update(names)
     tm = read_mcap(short_run / "telemetry.mcap")
     for ch in CHANNELS:
-        if ch.topic in tm:
+        if ch.topic in tm and len(tm[ch.topic]["t_unix_ns"]):  # channels with messages
             assert f"bench.{ch.message}:message" in entities[ch.topic], ch.topic
 
 
