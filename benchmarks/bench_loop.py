@@ -58,8 +58,8 @@ def main() -> None:
     print(f"{path.name}: {sim_s / 3600:g} h simulated, median of {args.repeats}")
     print(f"telemetry off: wall {w_off:.2f} s, {sim_s / w_off:,.0f}x real time")
     print(f"telemetry on:  wall {w_on:.2f} s, {sim_s / w_on:,.0f}x real time")
-    print(f"logging overhead: {100 * (w_on / w_off - 1):.1f} % "
-          f"(per-repeat: {', '.join(f'{100 * (a / b - 1):.0f}%' for a, b in zip(on, off))})")
+    per_repeat = ", ".join(f"{100 * (a / b - 1):.0f}%" for a, b in zip(on, off, strict=True))
+    print(f"logging overhead: {100 * (w_on / w_off - 1):.1f} % (per repeat: {per_repeat})")
     print(f"MCAP size: {statistics.median(sizes) / 1e6 / (sim_s / 3600):.2f} MB per simulated h")
 
 
