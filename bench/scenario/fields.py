@@ -8,6 +8,7 @@ key path and what was expected; it never lets a Python error escape for any TOML
 
 import dataclasses
 import datetime
+import json
 import math
 import types
 import typing
@@ -154,6 +155,13 @@ def _value(tp, raw, k: Key, file: str, path: str):
     raise TypeError(f"unsupported schema type {tp}")  # a schema bug, not an input error
 
 
+def _key_text(name: str) -> str:
+    """A TOML key as written in a key path: bare if it can be, else quoted (``""``)."""
+    if name and all(c.isascii() and (c.isalnum() or c in "_-") for c in name):
+        return name
+    return json.dumps(name, ensure_ascii=False)  # TOML basic-string escapes are JSON's
+
+
 def _key_of(f: dataclasses.Field) -> Key:
     """The field's `key(...)` metadata; a plain dataclass field is read from its own name."""
     k = f.metadata.get("key")
@@ -173,7 +181,7 @@ def parse_table(cls, raw, file: str, path: str = ""):
     by_key = {_key_of(f).name: f for f in dataclasses.fields(cls) if f.init}
     for name in raw:
         if name not in by_key:
-            sub = f"{path}.{name}" if path else name
+            sub = f"{path}.{_key_text(name)}" if path else _key_text(name)
             raise ScenarioError(file, sub, f"unknown key; expected one of: {', '.join(by_key)}")
     values = {}
     for name, f in by_key.items():
