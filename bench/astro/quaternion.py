@@ -177,23 +177,25 @@ def q_from_euler321(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.nda
 def euler321_from_q(q_ref_x: np.ndarray) -> np.ndarray:
     """3-2-1 angles ``[roll, pitch, yaw]`` (rad) of ``q_ref_x``; inverse of q_from_euler321.
 
-    Ranges: roll, yaw in (-π, π], pitch in [-π/2, π/2]. From ``R = Rz(ψ)Ry(θ)Rx(φ)``:
-    ψ = atan2(R10, R00), θ = atan2(-R20, hypot(R21, R22)), φ = atan2(R21, R22). At gimbal
-    lock (|cos θ| < 1e-12) roll is set to 0 and yaw absorbs the whole rotation about z.
+    Ranges: roll, yaw in (-π, π], pitch in [-π/2, π/2]. From ``R = Rz(ψ)Ry(θ)Rx(φ)``: roll
+    φ = atan2(R21, R22); then ``M = R Rx(φ)ᵀ = Rz(ψ)Ry(θ)`` gives yaw ψ = atan2(-M01, M11) and
+    pitch θ = atan2(-M20, M22) from entries of order one, so the angles recompose R to rounding
+    even next to gimbal lock (|θ| → π/2), where roll and yaw are individually ill-defined
+    (there roll is set to 0 and yaw takes the whole rotation about z).
     """
     w, x, y, z = q_normalize(q_ref_x)
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r10 = 2.0 * (x * y + w * z)
+    r01 = 2.0 * (x * y - w * z)
+    r02 = 2.0 * (x * z + w * y)
+    r11 = 1.0 - 2.0 * (x * x + z * z)
+    r12 = 2.0 * (y * z - w * x)
     r20 = 2.0 * (x * z - w * y)
     r21 = 2.0 * (y * z + w * x)
     r22 = 1.0 - 2.0 * (x * x + y * y)
-    cos_pitch = math.hypot(r21, r22)
-    pitch = math.atan2(-r20, cos_pitch)
-    if cos_pitch < 1e-12:
-        r01 = 2.0 * (x * y - w * z)
-        r11 = 1.0 - 2.0 * (x * x + z * z)
-        return np.array([0.0, pitch, math.atan2(-r01, r11)])
-    return np.array([math.atan2(r21, r22), pitch, math.atan2(r10, r00)])
+    roll = math.atan2(r21, r22) if math.hypot(r21, r22) > 1e-12 else 0.0
+    c, s = math.cos(roll), math.sin(roll)
+    yaw = math.atan2(-(c * r01 - s * r02), c * r11 - s * r12)
+    pitch = math.atan2(-r20, s * r21 + c * r22)
+    return np.array([roll, pitch, yaw])
 
 
 def error_angles_321(q_ref: np.ndarray, q_true: np.ndarray) -> np.ndarray:

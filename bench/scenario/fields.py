@@ -228,8 +228,9 @@ def describe(cls, prefix: str = "") -> list[tuple[str, str, str, str]]:
         if typing.get_origin(tp) is list and dataclasses.is_dataclass(typing.get_args(tp)[0]):
             rows.extend(describe(typing.get_args(tp)[0], path + "[]."))
             continue
-        if dataclasses.is_dataclass(tp):
-            rows.extend(describe(tp, path + "."))
+        inner = [a for a in typing.get_args(tp) if a is not type(None)] or [tp]
+        if len(inner) == 1 and dataclasses.is_dataclass(inner[0]):  # a (possibly optional) table
+            rows.extend(describe(inner[0], path + "."))
             continue
         if f.default is MISSING and f.default_factory is MISSING:
             default = "required"

@@ -273,7 +273,7 @@ def _check_duration_override(s: Scenario, duration_s, f: str) -> Scenario:
 def _check_fsw(s: Scenario, f: str) -> None:
     try:
         fsw_cls = load_flight_software(s.fsw.entry)
-    except Exception as exc:  # noqa: BLE001 - importing runs arbitrary module code
+    except Exception as exc:  # importing runs module code: SyntaxError, NameError, ...
         raise ScenarioError(f, "fsw.entry", f"expected package.module:Class of an importable "
                                             f"flight software ({_one_line(exc)})") from None
     config_cls = getattr(fsw_cls, "Config", None)
