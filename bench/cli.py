@@ -232,6 +232,10 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.set_defaults(func=_cmd_check)
 
+    from bench.geomag.cli import add_field_parser
+
+    add_field_parser(sub)
+
     p = sub.add_parser("list", help="list scenarios and the requirements they verify")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO|DIR")
     p.set_defaults(func=_cmd_list)

@@ -162,10 +162,25 @@ def _key_text(name: str) -> str:
     return json.dumps(name, ensure_ascii=False)  # TOML basic-string escapes are JSON's
 
 
+# A plain dataclass field named with an SI unit suffix is read from the file under the
+# engineer's unit (e.g. field noise_T <- file key noise_nT): SI suffix -> (file suffix, scale).
+FILE_UNITS = {
+    "_T": ("_nT", 1e-9),
+    "_rad": ("_deg", math.pi / 180.0),
+    "_radps": ("_deg_s", math.pi / 180.0),
+}
+
+
 def _key_of(f: dataclasses.Field) -> Key:
-    """The field's `key(...)` metadata; a plain dataclass field is read from its own name."""
+    """The field's `key(...)` metadata; a plain dataclass field is read from its own name, with
+    the unit suffix of `FILE_UNITS` swapped for the file's unit."""
     k = f.metadata.get("key")
-    return k if isinstance(k, Key) else Key(f.name)
+    if isinstance(k, Key):
+        return k
+    for si, (unit, scale) in FILE_UNITS.items():
+        if f.name.endswith(si):
+            return Key(f.name[: -len(si)] + unit, scale=scale)
+    return Key(f.name)
 
 
 def parse_table(cls, raw, file: str, path: str = ""):
@@ -190,7 +205,10 @@ def parse_table(cls, raw, file: str, path: str = ""):
             values[f.name] = _value(hints[f.name], raw[name], _key_of(f), file, sub)
         elif f.default is MISSING and f.default_factory is MISSING:
             raise ScenarioError(file, sub, f"missing required key ({_type_name(hints[f.name])})")
-    return cls(**values)
+    try:
+        return cls(**values)
+    except (ValueError, TypeError) as exc:  # a config's own __post_init__ validation
+        raise ScenarioError(file, where, f"expected a consistent table ({exc})") from None
 
 
 def _file_units(value, scale: float):
