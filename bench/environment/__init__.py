@@ -1,0 +1,1 @@
+"""Environment models: the geomagnetic field (``magnetic``), atmosphere, sun, disturbances."""

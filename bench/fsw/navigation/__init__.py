@@ -1,0 +1,1 @@
+"""Onboard navigation: GPS fixes filtered and propagated by an onboard orbit model."""

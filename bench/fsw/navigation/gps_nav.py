@@ -1,0 +1,119 @@
+"""Onboard orbit determination from GPS: an extended Kalman filter on [r, v].
+
+The onboard inertial frame is the flight software's own: ECEF fixes are rotated with its
+onboard Earth model (`frame`: the paper's GMST-only rotation, Eqs 41-43 corrected, or
+IAU 2006/2000A precession-nutation). Between fixes the state is propagated with two-body + J2
+(paper Eq. 40 corrected, Vallado Eq. 8-30) by RK4; the covariance with the linearised
+two-body dynamics F = [[0, I], [G, 0]], G = mu/r^3 (3 r_hat r_hat^T - I), plus white
+acceleration process noise. A fix updates the full state (position and velocity).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
+from bench.astro.frames import ecef_to_eci, ecef_to_eci_gmst, eci_to_ecef, eci_to_ecef_gmst
+from bench.astro.time import Epoch
+
+
+@dataclass(frozen=True)
+class GpsNavConfig:
+    sigma_pos_m: float = 3.577  # per axis: GPS-12-V1 10 m 95 % of 3-D error / 2.7955
+    sigma_vel_mps: float = 0.01073  # 0.03 m/s 95 % / 2.7955
+    accel_noise_mps2: float = 1e-5  # unmodelled drag, SRP, higher harmonics (~1e-5 m/s^2)
+    max_step_s: float = 10.0
+    frame: str = "gmst"  # onboard Earth model: "gmst" (paper) or "iau2006"
+
+    def __post_init__(self):
+        if self.frame not in ("gmst", "iau2006"):
+            raise ValueError(f"frame must be 'gmst' or 'iau2006', got {self.frame!r}")
+
+
+def _accel(r: np.ndarray) -> np.ndarray:
+    rn2 = r @ r
+    rn = np.sqrt(rn2)
+    z2 = r[2] * r[2] / rn2
+    k = -1.5 * J2_EARTH * MU_EARTH_M3PS2 * R_EARTH_M**2 / rn**5
+    return -MU_EARTH_M3PS2 * r / rn**3 + k * r * np.array([1 - 5 * z2, 1 - 5 * z2, 3 - 5 * z2])
+
+
+def _rk4(r, v, dt):
+    k1r, k1v = v, _accel(r)
+    k2r, k2v = v + 0.5 * dt * k1v, _accel(r + 0.5 * dt * k1r)
+    k3r, k3v = v + 0.5 * dt * k2v, _accel(r + 0.5 * dt * k2r)
+    k4r, k4v = v + dt * k3v, _accel(r + dt * k3r)
+    return (r + dt / 6 * (k1r + 2 * k2r + 2 * k3r + k4r),
+            v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+
+
+def propagate_state(r, v, P, dt_s, config: GpsNavConfig):
+    """Propagate state and covariance by dt_s (either sign) in steps of <= max_step_s."""
+    n = max(1, int(np.ceil(abs(dt_s) / config.max_step_s)))
+    h = dt_s / n
+    q = config.accel_noise_mps2**2
+    for _ in range(n):
+        rn = np.linalg.norm(r)
+        u = r / rn
+        G = MU_EARTH_M3PS2 / rn**3 * (3 * np.outer(u, u) - np.eye(3))
+        F = np.block([[np.zeros((3, 3)), np.eye(3)], [G, np.zeros((3, 3))]])
+        Phi = np.eye(6) + F * h + F @ F * (h * h / 2)
+        a = abs(h)
+        Q = q * np.block([[a**3 / 3 * np.eye(3), a**2 / 2 * np.eye(3)],
+                          [a**2 / 2 * np.eye(3), a * np.eye(3)]])
+        r, v = _rk4(r, v, h)
+        P = Phi @ P @ Phi.T + Q
+    return r, v, P
+
+
+class GpsNavigator:
+    """Filtered onboard orbit: `update(fix)` on each GPS fix, `state_at(t)` anywhere."""
+
+    def __init__(self, config: GpsNavConfig, epoch: Epoch):
+        self.config = config
+        self.epoch = epoch
+        self.t_s: float | None = None  # time of the filter state
+        self.r_eci_m = np.zeros(3)
+        self.v_eci_mps = np.zeros(3)
+        self.P = np.eye(6)
+
+    @property
+    def initialised(self) -> bool:
+        return self.t_s is not None
+
+    def _to_eci(self, t_s, r_ecef, v_ecef):
+        e = self.epoch.plus_seconds(t_s)
+        if self.config.frame == "gmst":
+            return ecef_to_eci_gmst(e, r_ecef, v_ecef)
+        return ecef_to_eci(e, r_ecef, v_ecef)
+
+    def to_ecef(self, t_s, r_eci, v_eci):
+        """The onboard ECI state at t_s in ECEF with the onboard Earth model."""
+        e = self.epoch.plus_seconds(t_s)
+        if self.config.frame == "gmst":
+            return eci_to_ecef_gmst(e, r_eci, v_eci)
+        return eci_to_ecef(e, r_eci, v_eci)
+
+    def update(self, t_s: float, r_ecef_m, v_ecef_mps) -> None:
+        """Fuse a fix time-tagged t_s (onboard seconds since the epoch)."""
+        z_r, z_v = self._to_eci(t_s, np.asarray(r_ecef_m, float), np.asarray(v_ecef_mps, float))
+        c = self.config
+        R = np.diag([c.sigma_pos_m**2] * 3 + [c.sigma_vel_mps**2] * 3)
+        if not self.initialised:
+            self.t_s, self.r_eci_m, self.v_eci_mps, self.P = t_s, z_r, z_v, R.copy()
+            return
+        r, v, P = propagate_state(self.r_eci_m, self.v_eci_mps, self.P, t_s - self.t_s, c)
+        K = P @ np.linalg.inv(P + R)
+        x = np.concatenate([r, v])
+        x = x + K @ (np.concatenate([z_r, z_v]) - x)
+        I_K = np.eye(6) - K
+        self.P = I_K @ P @ I_K.T + K @ R @ K.T
+        self.t_s, self.r_eci_m, self.v_eci_mps = t_s, x[:3], x[3:]
+
+    def state_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Onboard ECI position and velocity at t_s (propagated from the last fix)."""
+        if not self.initialised:
+            raise RuntimeError("no GPS fix yet")
+        r, v, _ = propagate_state(self.r_eci_m, self.v_eci_mps, np.zeros((6, 6)),
+                                  t_s - self.t_s, self.config)
+        return r, v
