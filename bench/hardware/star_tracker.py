@@ -1,0 +1,172 @@
+"""Star tracker, Valley Forge VF-ST (paper Table IV).
+
+Output: ``q_eci_sensor``, the attitude of the tracker frame (z = boresight), GCRF::
+
+    q_meas = q_eci_body ⊗ q_body_sensor ⊗ q(misalignment) ⊗ q(bias + bias_jump) ⊗ q(n)
+
+with ``q(v)`` the quaternion of a rotation vector and ``n = [σx n1, σy n2, σz n3]`` the
+white error rotation in the sensor frame (Table IV: σX,Y ≤ 15", σZ ≤ 70", 1σ; the table's
+bounds are used as the values). ``q_body_sensor`` is the model's ``star_tracker`` site
+(boresight (0, −0.5, −0.866) body). The mounting misalignment is the true tracker frame's
+small rotation from that nominal mount; the flight software only knows the nominal one, so
+it shows up as a fixed attitude error. The logged truth ``q_eci_sensor`` is the nominal
+frame's true attitude, ``q_eci_body ⊗ q_body_sensor``: the error the FSW would see.
+
+Validity (status in the log record):
+
+- ``off`` before ``power_on``; ``warming_up`` until ``t_on + ready_s`` (Table IV: ready ≤ 30 s
+  after power-on);
+- ``acquiring`` for ``first_attitude_s`` after readiness (Table IV: first attitude ≤ 5 s),
+  and again after every loss of track (assumption: a lost-in-space solve each time). After
+  a loss, the solve starts at the first sample with the conditions met again;
+- ``rate`` when |ω_body| exceeds the tracking limit;
+- ``sun`` when the sun is within ``sun_exclusion_rad`` of the boresight and the spacecraft is
+  not in umbra (``Truth.sunlit > 0``);
+- ``earth`` when the Earth's limb is within ``earth_exclusion_rad`` of the boresight: the
+  boresight's angle from nadir minus the Earth's angular radius asin(R/|r|) (a sphere of
+  radius ``earth_radius_m``; the margin covers the atmosphere).
+
+The Moon, stray light and star-catalogue gaps are not modelled. ``bias_jump``: ``bias`` is a
+rotation vector (rad) in the sensor frame.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.astro.constants import R_EARTH_M
+from bench.astro.quaternion import q_from_rotvec, q_rotate
+from bench.fsw.messages import StarTrackerReading
+from bench.hardware.common import (
+    ARCSEC_RAD,
+    DEG_RAD,
+    TIME_TOL_S,
+    Mount,
+    SensorModel,
+    Status,
+    angle_between,
+    default_mount,
+    q_compose,
+    require,
+    vec,
+)
+from bench.hardware.truth import Truth
+from bench.sim import names
+
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class StarTrackerConfig:
+    rate_hz: float = 5.0  # Table IV: information update rate ≥ 5 Hz
+    # Not in Table IV; exposure plus processing. Assumption: 0 (set per scenario).
+    latency_s: float = 0.0
+    sigma_cross_rad: float = 15.0 * ARCSEC_RAD  # Table IV σX,Y ≤ 15"
+    sigma_about_rad: float = 70.0 * ARCSEC_RAD  # Table IV σZ ≤ 70"
+    # Slowly varying error (thermal, calibration), rotation vector in the sensor frame.
+    # Assumption: 0.
+    bias_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # True mount vs the nominal one, rotation vector in the sensor frame. Assumption: 0
+    # (alignment residuals of a few arcsec are far below ADC-4.2's 0.5 deg).
+    misalignment_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ready_s: float = 30.0  # Table IV: time to readiness after power-on ≤ 30 s
+    first_attitude_s: float = 5.0  # Table IV: time of first attitude ≤ 5 s
+    # Exclusion angles: not in Table IV. Assumptions typical of small CCD trackers with a
+    # baffle (datasheets commonly give 25-45 deg sun, 15-30 deg lit-Earth limb):
+    sun_exclusion_rad: float = 30.0 * DEG_RAD
+    earth_exclusion_rad: float = 20.0 * DEG_RAD
+    # Tracking rate limit: not in Table IV. Assumption: 1 deg/s (small trackers quote
+    # 1-3 deg/s; star streaks smear beyond that at ~0.1 s exposures).
+    max_rate_radps: float = 1.0 * DEG_RAD
+    earth_radius_m: float = R_EARTH_M
+    t_on_s: float | None = 0.0  # power-on time; None: off until power_on()
+
+    def __post_init__(self):
+        for name in ("sigma_cross_rad", "sigma_about_rad", "ready_s", "first_attitude_s",
+                     "sun_exclusion_rad", "earth_exclusion_rad", "max_rate_radps"):
+            v = getattr(self, name)
+            require(math.isfinite(v) and v >= 0.0, f"{name} must be >= 0, got {v!r}")
+        vec(self.bias_rad, 3, "bias_rad")
+        vec(self.misalignment_rad, 3, "misalignment_rad")
+
+
+class StarTracker(SensorModel):
+    """VF-ST model: ``StarTracker(config, rng, mount=None)`` (mount from the model's
+    ``star_tracker`` site). ``power_on(t_s)`` / ``power_off()`` for scripted events."""
+
+    def __init__(self, config: StarTrackerConfig, rng: np.random.Generator,
+                 mount: Mount | None = None):
+        super().__init__(config, rng)
+        self.mount = default_mount(names.STAR_TRACKER_SITE) if mount is None else mount
+        self.q_body_sensor = self.mount.q_body_sensor  # nominal, what the FSW knows
+        self._q_body_actual = q_compose(self.q_body_sensor,
+                                        q_from_rotvec(vec(config.misalignment_rad, 3, "")))
+        self._bias = np.array(config.bias_rad, dtype=float)
+        self._sigma = np.array([config.sigma_cross_rad, config.sigma_cross_rad,
+                                config.sigma_about_rad])
+        self._t_on = config.t_on_s
+        self._acq_since: float | None = None
+        self._lost = False
+
+    def power_on(self, t_s: float) -> None:
+        self._t_on = float(t_s)
+        self._acq_since = None
+        self._lost = False
+
+    def power_off(self) -> None:
+        self._t_on = None
+        self._acq_since = None
+
+    def _condition(self, truth: Truth, boresight_eci: np.ndarray) -> Status:
+        c = self.config
+        if float(np.linalg.norm(truth.w_body_radps)) > c.max_rate_radps:
+            return Status.RATE
+        if truth.sunlit > 0.0:
+            if angle_between(boresight_eci, truth.sun_eci_m - truth.r_eci_m) \
+                    < c.sun_exclusion_rad:
+                return Status.SUN
+        r = float(np.linalg.norm(truth.r_eci_m))
+        rho = math.asin(min(1.0, c.earth_radius_m / r))
+        if angle_between(boresight_eci, -truth.r_eci_m) - rho < c.earth_exclusion_rad:
+            return Status.EARTH
+        return Status.OK
+
+    def _status(self, truth: Truth, boresight_eci: np.ndarray) -> Status:
+        c = self.config
+        t = truth.t_s
+        if self._t_on is None or t < self._t_on - TIME_TOL_S:
+            self._acq_since = None
+            return Status.OFF
+        t_ready = self._t_on + c.ready_s
+        if t < t_ready - TIME_TOL_S:
+            self._acq_since = None
+            return Status.WARMING_UP
+        cond = self._condition(truth, boresight_eci)
+        if cond is not Status.OK:
+            self._acq_since = None
+            self._lost = True
+            return cond
+        if self._acq_since is None:
+            self._acq_since = t if self._lost else t_ready
+        if t < self._acq_since + c.first_attitude_s - TIME_TOL_S:
+            return Status.ACQUIRING
+        return Status.OK
+
+    def _measure(self, truth: Truth):
+        q_true_nominal = q_compose(truth.q_eci_body, self.q_body_sensor)
+        q_actual = q_compose(truth.q_eci_body, self._q_body_actual)
+        noise = self._sigma * self.rng.standard_normal(3)
+        status = self._status(truth, q_rotate(q_actual, _Z))
+        truth_values = {"q_eci_sensor": q_true_nominal}
+        if status is not Status.OK:
+            return (StarTrackerReading(truth.t_s, np.full(4, np.nan), False), truth_values,
+                    status)
+        q = q_compose(q_actual, q_from_rotvec(self._bias + self._bias_jump),
+                      q_from_rotvec(noise))
+        if q[0] < 0.0:
+            q = -q
+        return StarTrackerReading(truth.t_s, q, True), truth_values, status
+
+    def _invalid(self, message: StarTrackerReading) -> StarTrackerReading:
+        return StarTrackerReading(message.t_s, np.full(4, np.nan), False)
