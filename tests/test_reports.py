@@ -116,8 +116,9 @@ def test_run_outputs_of_a_real_run(gg_run, tmp_path):
     names = {p.name for p in (tmp_path / "plots").iterdir()}
     assert {"rates.png", "wheels.png", "momentum.png", "torques.png", "dipole.png",
             "modes.png"} <= names
-    # columns this run does not record get no plot
-    assert not names & {"attitude_error.png", "estimation_error.png", "sun_angle.png"}
+    assert {"attitude_error.png", "sun_angle.png"} <= names  # recorded for every run
+    # columns this run does not record (no estimator) get no plot
+    assert "estimation_error.png" not in names
 
     summary = _strict_json(tmp_path / "summary.json")
     assert summary["scenario"] == "gg_tumble_v1" and summary["status"] == gg_run.status

@@ -14,6 +14,15 @@ from typing import Protocol
 
 import numpy as np
 
+from bench.fsw.messages import (
+    GpsFix,
+    MagnetometerReading,
+    StarTrackerReading,
+    SunSensorReading,
+    TargetLosReading,
+    WheelTachReading,
+)
+
 
 @dataclass(frozen=True)
 class FswContext:
@@ -26,9 +35,29 @@ class FswContext:
 
 @dataclass(frozen=True)
 class Measurements:
-    """Sensor messages of one control cycle. Sensor fields are None when not sampled."""
+    """The sensor messages delivered since the previous control cycle, oldest first, each
+    with its own time tag (a sensor that is not fitted delivers nothing)."""
 
     time_s: float  # onboard time since the epoch in FswContext
+    magnetometer: tuple[MagnetometerReading, ...] = ()
+    star_tracker: tuple[StarTrackerReading, ...] = ()
+    gps: tuple[GpsFix, ...] = ()
+    sun_sensor: tuple[SunSensorReading, ...] = ()
+    wheel_tach: tuple[WheelTachReading, ...] = ()
+    target_los: tuple[TargetLosReading, ...] = ()
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The flight software's state estimate, logged and compared with truth by the bench."""
+
+    q_eci_body: np.ndarray  # in the FSW's inertial frame (named by `frame`)
+    w_body_radps: np.ndarray
+    sigma_att_rad: np.ndarray  # 1-sigma of the attitude error angles, body axes
+    sigma_w_radps: np.ndarray
+    nis: float = float("nan")  # normalised innovation squared of the last update
+    r_ecef_m: np.ndarray | None = None  # onboard navigation, ECEF (frame-independent)
+    v_ecef_mps: np.ndarray | None = None
 
 
 @dataclass
@@ -36,8 +65,12 @@ class Commands:
     """Actuator commands (held over the control cycle) and the FSW's own telemetry."""
 
     dipole_body_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    # Rods energised for the first rod_on_s of the cycle, then off (flight rule 1's
+    # measurement window); None = the whole cycle.
+    rod_on_s: float | None = None
     wheel_torque_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     mode: str = "IDLE"
+    estimate: Estimate | None = None
 
 
 class FlightSoftware(Protocol):

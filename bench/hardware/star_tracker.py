@@ -31,6 +31,7 @@ rotation vector (rad) in the sensor frame.
 """
 
 import math
+import typing
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +60,13 @@ _Z = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class StarTrackerConfig:
+    # Scenario keys for the small angles are in arcsec (bench/scenario/fields.py FILE_KEYS).
+    FILE_KEYS: typing.ClassVar[dict] = {
+        "sigma_cross_rad": ("sigma_cross_arcsec", ARCSEC_RAD),
+        "sigma_about_rad": ("sigma_about_arcsec", ARCSEC_RAD),
+        "bias_rad": ("bias_arcsec", ARCSEC_RAD),
+        "misalignment_rad": ("misalignment_arcsec", ARCSEC_RAD),
+    }
     rate_hz: float = 5.0  # Table IV: information update rate ≥ 5 Hz
     # Not in Table IV; exposure plus processing. Assumption: 0 (set per scenario).
     latency_s: float = 0.0

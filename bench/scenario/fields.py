@@ -8,6 +8,7 @@ key path and what was expected; it never lets a Python error escape for any TOML
 
 import dataclasses
 import datetime
+import enum
 import json
 import math
 import types
@@ -108,6 +109,12 @@ def _value(tp, raw, k: Key, file: str, path: str):
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         return _value(args[0], raw, k, file, path)
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        names = {str(m.value).lower(): m for m in tp} | {m.name.lower(): m for m in tp}
+        if not isinstance(raw, str) or raw.lower() not in names:
+            raise ScenarioError(file, path, f"expected one of {', '.join(str(m.value) for m in tp)}"
+                                            f"; got {_show(raw)}")
+        return names[raw.lower()]
     if tp is bool:
         if not isinstance(raw, bool):
             raise ScenarioError(file, path, f"expected true or false, got {raw!r}")
@@ -171,12 +178,16 @@ FILE_UNITS = {
 }
 
 
-def _key_of(f: dataclasses.Field) -> Key:
+def key_of(f: dataclasses.Field, cls=None) -> Key:
     """The field's `key(...)` metadata; a plain dataclass field is read from its own name, with
-    the unit suffix of `FILE_UNITS` swapped for the file's unit."""
+    the unit suffix of `FILE_UNITS` swapped for the file's unit, unless the class maps the
+    field to a file key itself (``FILE_KEYS = {field: (file_key, scale)}``)."""
     k = f.metadata.get("key")
     if isinstance(k, Key):
         return k
+    own = getattr(cls, "FILE_KEYS", {}).get(f.name)
+    if own is not None:
+        return Key(own[0], scale=own[1])
     for si, (unit, scale) in FILE_UNITS.items():
         if f.name.endswith(si):
             return Key(f.name[: -len(si)] + unit, scale=scale)
@@ -193,7 +204,7 @@ def parse_table(cls, raw, file: str, path: str = ""):
     if not isinstance(raw, dict):
         raise ScenarioError(file, where, f"expected a table, got {_show(raw)}")
     hints = typing.get_type_hints(cls)
-    by_key = {_key_of(f).name: f for f in dataclasses.fields(cls) if f.init}
+    by_key = {key_of(f, cls).name: f for f in dataclasses.fields(cls) if f.init}
     for name in raw:
         if name not in by_key:
             sub = f"{path}.{_key_text(name)}" if path else _key_text(name)
@@ -202,7 +213,7 @@ def parse_table(cls, raw, file: str, path: str = ""):
     for name, f in by_key.items():
         sub = f"{path}.{name}" if path else name
         if name in raw:
-            values[f.name] = _value(hints[f.name], raw[name], _key_of(f), file, sub)
+            values[f.name] = _value(hints[f.name], raw[name], key_of(f, cls), file, sub)
         elif f.default is MISSING and f.default_factory is MISSING:
             raise ScenarioError(file, sub, f"missing required key ({_type_name(hints[f.name])})")
     try:
@@ -240,7 +251,7 @@ def describe(cls, prefix: str = "") -> list[tuple[str, str, str, str]]:
     rows = []
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
-        k = _key_of(f)
+        k = key_of(f, cls)
         tp = hints[f.name]
         path = f"{prefix}{k.name}"
         if typing.get_origin(tp) is list and dataclasses.is_dataclass(typing.get_args(tp)[0]):

@@ -14,14 +14,26 @@ import numpy as np
 from bench.astro.constants import MU_EARTH_M3PS2, R_EARTH_M
 from bench.astro.time import Epoch
 from bench.fsw.interface import load_flight_software
+from bench.hardware import FaultKind, RodFault, WheelFault
 from bench.scenario.errors import ScenarioError
-from bench.scenario.fields import _key_text, parse_table
-from bench.scenario.schema import Scenario, Time
+from bench.scenario.fields import _key_text, key_of, parse_table
+from bench.scenario.schema import SENSOR_NAMES, Scenario, Time
 from bench.scenario.units import UNITS
 from bench.verify.metrics import METRICS
 
 # Parameters a scripted `set` event may change while the run goes on.
-SETTABLE = {"environment.gravity", "environment.j2", "environment.gravity_gradient"}
+SETTABLE = {f"environment.{n}" for n in ("gravity", "j2", "gravity_gradient", "aero", "srp",
+                                         "residual_dipole")}
+# Fault events: target -> fault kinds, and the parameters each target's faults take.
+FAULT_KINDS = {f"sensors.{n}": tuple(k.value for k in FaultKind) for n in SENSOR_NAMES} | {
+    "actuators.torque_rods": tuple(k.value for k in RodFault),
+    "actuators.reaction_wheels": tuple(k.value for k in WheelFault),
+}
+FAULT_PARAMS = {f"sensors.{n}": {"bias"} for n in SENSOR_NAMES} | {
+    "sensors.gps": {"bias", "velocity_bias"},
+    "actuators.torque_rods": {"axis"},
+    "actuators.reaction_wheels": {"wheel"},
+}
 EPOCH_RANGE_YEARS = (2000.0, 2035.0)  # UTC/leap-second handling verified in this span
 MIN_PERIGEE_ALT_M = 100e3
 MIN_PHYSICS_STEP_S = 1e-6
@@ -89,7 +101,7 @@ def _check_override_path(keys: list[str], file: str) -> None:
         if not dataclasses.is_dataclass(tp):
             raise ScenarioError(file, _join(keys), f"expected a key of a table for --set; "
                                                    f"{parent} is not a table")
-        fields = {fl.metadata["key"].name: fl for fl in dataclasses.fields(tp)}
+        fields = {key_of(fl, tp).name: fl for fl in dataclasses.fields(tp) if fl.init}
         if k not in fields:
             known = ", ".join(f"{parent}.{n}" if parent else n for n in fields)
             raise ScenarioError(file, _join(keys), f"expected a key path of the scenario "
@@ -192,6 +204,11 @@ def _check_timing(s: Scenario, f: str) -> None:
     if not _is_multiple(s.time.duration_s, step):
         raise ScenarioError(f, "time.duration_s", f"expected a whole multiple of "
                                                   f"time.physics_step_s = {step:g} s")
+    for name in s.sensors.enabled:
+        rate = getattr(s.sensors, name).rate_hz
+        if not (rate > 0 and _is_multiple(1.0 / rate, step)):
+            raise ScenarioError(f, f"sensors.{name}.rate_hz", f"expected a rate whose period "
+                                f"is a whole multiple of time.physics_step_s = {step:g} s")
     for name in ("environment_period_s", "fsw_period_s", "record_period_s",
                  "telemetry_period_s"):
         if not _is_multiple(getattr(s.rates, name), step):
@@ -226,6 +243,23 @@ def _check_events(s: Scenario, f: str) -> None:
                                     f"expected one of {', '.join(sorted(SETTABLE))}")
             if not isinstance(e.value, bool):
                 raise ScenarioError(f, f"{k}.value", "expected true or false")
+        elif e.action == "fault":
+            kinds = FAULT_KINDS.get(e.target)
+            if kinds is None:
+                raise ScenarioError(f, f"{k}.target", f"expected one of "
+                                                      f"{', '.join(FAULT_KINDS)}")
+            unit = e.target.split(".", 1)[1]
+            if e.target.startswith("sensors.") and unit not in s.sensors.enabled:
+                raise ScenarioError(f, f"{k}.target", f"expected a fitted sensor "
+                                                      f"(sensors.enabled); {unit} is not")
+            if not isinstance(e.value, dict) or e.value.get("kind") not in kinds:
+                raise ScenarioError(f, f"{k}.value", f"expected a table {{ kind = ... }} with "
+                                                     f"kind one of {', '.join(kinds)}")
+            extra = set(e.value) - {"kind"} - FAULT_PARAMS[e.target]
+            if extra:
+                allowed = ", ".join(sorted(FAULT_PARAMS[e.target]))
+                raise ScenarioError(f, f"{k}.value.{sorted(extra)[0]}",
+                                    f"unknown fault parameter; expected {allowed}")
         elif e.value is not None:  # it would be silently ignored
             raise ScenarioError(f, f"{k}.value", "expected no value for a mode event (the "
                                                  "mode name is the target)")

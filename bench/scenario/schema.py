@@ -9,6 +9,17 @@ import math
 import typing
 from dataclasses import dataclass
 
+from bench.geomag.models import MODEL_NAMES
+from bench.hardware import (
+    GpsConfig,
+    MagnetometerConfig,
+    ReactionWheelConfig,
+    StarTrackerConfig,
+    SunSensorConfig,
+    TargetLosConfig,
+    TorqueRodConfig,
+    WheelTachConfig,
+)
 from bench.scenario.fields import key
 
 DEG = math.pi / 180.0
@@ -108,6 +119,52 @@ class Environment:
     gravity: bool = key("gravity", True, doc="central (point-mass) gravity")
     j2: bool = key("j2", True, doc="J2 zonal term")
     gravity_gradient: bool = key("gravity_gradient", True, doc="gravity-gradient torque (Eq. 5)")
+    field_model: str = key("field_model", "WMM2025", choices=tuple(MODEL_NAMES),
+                           doc="truth geomagnetic field model (docs/magnetic.md)")
+    field_degree: int | None = key("field_degree", None, lo=1, hi=13,
+                                   doc="truncate the truth field at this degree")
+    field_extrapolate: bool = key("field_extrapolate", False,
+                                  doc="allow (and log) an epoch outside the model's validity")
+    aero: bool = key("aero", True, doc="aerodynamic drag torque")
+    srp: bool = key("srp", True, doc="solar radiation pressure torque")
+    residual_dipole: bool = key("residual_dipole", True, doc="residual magnetic dipole torque")
+    residual_dipole_Am2: tuple[float, float, float] = key(
+        "residual_dipole_Am2", (0.5773502691896258,) * 3, lo=-100.0, hi=100.0,
+        doc="spacecraft residual dipole, body axes (SMAD's 1 A m^2 class)")
+    cp_offset_m: tuple[float, float, float] = key(
+        "cp_offset_m", (0.02, 0.02, 0.05), lo=-1.0, hi=1.0,
+        doc="centre of the bus outline relative to the CoM (sets the CoP offsets)")
+    drag_coefficient: float = key("drag_coefficient", 2.2, lo=0.0, hi=10.0)
+    specular: float = key("specular", 0.6, lo=0.0, hi=1.0, doc="facet specular reflectivity")
+    diffuse: float = key("diffuse", 0.0, lo=0.0, hi=1.0, doc="facet diffuse reflectivity")
+    density_scale: float = key("density_scale", 1.0, lo=0.0, hi=100.0,
+                               doc="multiplies the exponential atmosphere (solar activity)")
+    eclipse_model: str = key("eclipse_model", "conical", choices=("conical", "cylindrical"))
+
+
+SENSOR_NAMES = ("magnetometer", "star_tracker", "gps", "sun_sensor", "wheel_tach",
+                "target_los")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensor models (docs/hardware.md); keys are the configs' field names in file units."""
+
+    enabled: tuple[str, ...] = key("enabled", SENSOR_NAMES, choices=SENSOR_NAMES,
+                                   doc="the sensors fitted and sampled in this run")
+    magnetometer: MagnetometerConfig = key("magnetometer", default_factory=MagnetometerConfig)
+    star_tracker: StarTrackerConfig = key("star_tracker", default_factory=StarTrackerConfig)
+    gps: GpsConfig = key("gps", default_factory=GpsConfig)
+    sun_sensor: SunSensorConfig = key("sun_sensor", default_factory=SunSensorConfig)
+    wheel_tach: WheelTachConfig = key("wheel_tach", default_factory=WheelTachConfig)
+    target_los: TargetLosConfig = key("target_los", default_factory=TargetLosConfig)
+
+
+@dataclass(frozen=True)
+class Actuators:
+    torque_rods: TorqueRodConfig = key("torque_rods", default_factory=TorqueRodConfig)
+    reaction_wheels: ReactionWheelConfig = key("reaction_wheels",
+                                               default_factory=ReactionWheelConfig)
 
 
 @dataclass(frozen=True)
@@ -121,10 +178,13 @@ class Fsw:
 @dataclass(frozen=True)
 class Event:
     t_s: float = key("t_s", lo=0.0, doc="simulated time of the event")
-    action: str = key("action", choices=("mode", "set"),
-                      doc="mode: command an FSW mode; set: change a parameter")
-    target: str = key("target", doc="mode name, or the key path of the parameter to set")
-    value: typing.Any = key("value", None, doc="new value for set")
+    action: str = key("action", choices=("mode", "set", "fault"),
+                      doc="mode: command an FSW mode; set: change a parameter; fault: inject a "
+                          "sensor/actuator fault")
+    target: str = key("target", doc="mode name, key path of the parameter to set, or the "
+                                    "faulted unit (sensors.<name>, actuators.<name>)")
+    value: typing.Any = key("value", None, doc="set: the new value; fault: a table with kind "
+                                               "and the fault's parameters")
 
 
 @dataclass(frozen=True)
@@ -156,5 +216,7 @@ class Scenario:
     spacecraft: Spacecraft = key("spacecraft", default_factory=Spacecraft)
     cubesat: Cubesat = key("cubesat", default_factory=Cubesat)
     environment: Environment = key("environment", default_factory=Environment)
+    sensors: Sensors = key("sensors", default_factory=Sensors)
+    actuators: Actuators = key("actuators", default_factory=Actuators)
     fsw: Fsw = key("fsw", default_factory=Fsw)
     events: list[Event] = key("events", default_factory=list)

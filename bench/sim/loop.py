@@ -1,28 +1,41 @@
 """The simulation loop: stages at their own rates from one integer-nanosecond clock.
 
 Order at each task instant (DESIGN §3): scripted events -> environment -> sensors -> flight
-software -> actuators -> record/telemetry; then the plant steps to the next task instant in one
-`mj_step` call. Every task period is a whole multiple of the physics step (checked at load), so
-all instants are exact integers of nanoseconds.
+software -> actuator commands -> record/telemetry; then the plant advances to the next
+instant. Every task period is a whole multiple of the physics step (checked at load), so all
+instants are exact step counts.
+
+Between instants the plant is stepped in one `mj_step(nstep=n)` call when no actuator needs
+per-step work. While the torque rods are energised (or decaying) or a wheel is commanded,
+it steps one physics step at a time: the rod torque m x B uses the rods' mean moment over the
+step and the field interpolated to the step's midpoint in the current body attitude, and the
+wheel hinge torque (motor minus friction, speed-limited) uses the current wheel speed; both are
+then held over the step (zero-order hold, DESIGN §4). With a zero wheel command the friction
+torque is evaluated at the start of each inter-instant interval and held over it.
 """
 
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
+from bench.astro.frames import R_eci_lvlh
+from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate, q_to_R
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
+from bench.hardware import Truth
 from bench.scenario.fields import parse_table
-from bench.scenario.schema import Scenario
+from bench.scenario.schema import SENSOR_NAMES, Scenario
 from bench.sim.build import build_plant, gravity_config, inertia_matrix
+from bench.sim.devices import build_devices
+from bench.sim.environment_stage import EnvironmentStage
 from bench.verify.checks import evaluate
 from bench.verify.history import History
 from bench.verify.results import RunResult
 
 NS = 1_000_000_000
+NAN3 = np.full(3, np.nan)
 
 
 def _ns(seconds: float) -> int:
@@ -39,18 +52,25 @@ class Schedule:
     fsw: int
     record: int
     telemetry: int
+    sensors: dict[str, int]
+    sensor_log: int  # sensor messages are logged at most every this many steps (1 s)
 
     @classmethod
     def from_scenario(cls, s: Scenario) -> "Schedule":
         step = _ns(s.time.physics_step_s)
         r = s.rates
-        return cls(step, _ns(s.time.duration_s) // step,
-                   *(_ns(p) // step for p in (r.environment_period_s, r.fsw_period_s,
-                                              r.record_period_s, r.telemetry_period_s)))
+        periods = [_ns(p) // step for p in (r.environment_period_s, r.fsw_period_s,
+                                              r.record_period_s, r.telemetry_period_s)]
+        sensors = {n: _ns(1.0 / getattr(s.sensors, n).rate_hz) // step
+                   for n in s.sensors.enabled}
+        return cls(step, _ns(s.time.duration_s) // step, *periods, sensors,
+                   max(1, _ns(1.0) // step))
 
     def next_stop(self, k: int, event_steps: list[int]) -> int:
         """The first step index after k at which any task or event is due."""
-        nxt = [k + p - k % p for p in (self.environment, self.fsw, self.record, self.telemetry)]
+        periods = (self.environment, self.fsw, self.record, self.telemetry,
+                   *self.sensors.values())
+        nxt = [k + p - k % p for p in periods]
         nxt += [e for e in event_steps if e > k]
         return min(min(nxt), self.n_steps)
 
@@ -60,7 +80,7 @@ class Abort(Exception):
 
 
 class Simulation:
-    """One scenario run: plant, flight software, recording and telemetry."""
+    """One scenario run: plant, environment, sensors, flight software, actuators, records."""
 
     def __init__(self, s: Scenario, file: str = "<scenario>"):
         self.s = s
@@ -68,6 +88,9 @@ class Simulation:
         self.schedule = Schedule.from_scenario(s)
         self.plant, self.init, self._xml = build_plant(s, file)
         self.epoch_unix_ns = self.init.epoch.unix_ns()
+        self.env_stage = EnvironmentStage(s.environment, self.init.epoch,
+                                          s.rates.environment_period_s)
+        self.devices = build_devices(s, self.plant.model)
         fsw_cls = load_flight_software(s.fsw.entry)
         config_cls = getattr(fsw_cls, "Config", None)
         config = parse_table(config_cls, s.fsw.config, file, "fsw.config") if config_cls else None
@@ -83,6 +106,10 @@ class Simulation:
         step_s = s.time.physics_step_s
         self._event_steps = sorted({math.ceil(e.t_s / step_s - 1e-9) for e in s.events})
         self._pending = sorted(s.events, key=lambda e: e.t_s)
+        self._inbox: dict[str, list] = {n: [] for n in SENSOR_NAMES}
+        self._rod_off_step: int | None = None
+        self._dist_body_Nm = np.zeros(3)
+        self._truth_cache: tuple[float, Truth] | None = None
 
     def model_xml(self) -> str:
         """MJCF of the model flown (with the scenario's mass properties)."""
@@ -104,42 +131,153 @@ class Simulation:
             elif e.action == "set":
                 field = e.target.split(".", 1)[1]
                 self.env = replace(self.env, **{field: e.value})
+                self.env_stage.set_environment(self.env)
                 self.plant.set_gravity(gravity_config(replace(self.s, environment=self.env),
                                                       self.init.epoch))
                 self._log_event(t_s, "INFO", "set", f"{e.target} = {e.value}")
+            elif e.action == "fault":
+                group, unit = e.target.split(".", 1)
+                params = {k: v for k, v in e.value.items() if k != "kind"}
+                if group == "sensors":
+                    params = {k: np.asarray(v, dtype=float) for k, v in params.items()}
+                    self.devices.sensors[unit].inject_fault(e.value["kind"], **params)
+                elif unit == "torque_rods":
+                    self.devices.rods.inject_fault(e.value["kind"], **params)
+                else:
+                    self.devices.wheels.inject_fault(e.value["kind"], **params)
+                self._log_event(t_s, "WARNING", "fault", f"{e.target}: {e.value}")
 
-    def _run_fsw(self, t_s: float) -> None:
-        self.commands = self.fsw.step(Measurements(time_s=t_s))
-        if self.commands.mode != self.mode:
-            self._log_event(t_s, "INFO", "mode", f"{self.mode} -> {self.commands.mode}")
-            self.mode = self.commands.mode
-        self.plant.set_wheel_torque(self.commands.wheel_torque_Nm)
+    def _update_environment(self, t_s: float) -> None:
+        p = self.plant
+        sample = self.env_stage.update(t_s, p.r_eci_m, p.v_eci_mps, p.q_eci_body)
+        d = sample.disturbances
+        self._dist_body_Nm = np.zeros(3) if d is None else d.total_body_Nm
+        p.set_disturbance_torque(self._dist_body_Nm)
 
+    def _truth(self, t_s: float) -> Truth:
+        if self._truth_cache is not None and self._truth_cache[0] == t_s:
+            return self._truth_cache[1]
+        p, env = self.plant, self.env_stage
+        truth = Truth(
+            t_s=t_s, r_eci_m=p.r_eci_m, v_eci_mps=p.v_eci_mps, q_eci_body=p.q_eci_body,
+            w_body_radps=p.w_body_radps, wheel_speed_radps=p.wheel_speed_radps,
+            b_eci_T=env.b_eci_at(t_s), sun_eci_m=env.sample.sun_eci_m,
+            sunlit=env.sample.sunlit,
+            r_cubesat_eci_m=p.r_cubesat_eci_m if p.cubesat_id >= 0 else None,
+            rod_moment_body_Am2=self.devices.rods.moment_body_Am2,
+            R_ecef_eci=env.R_ecef_eci_at(t_s))
+        self._truth_cache = (t_s, truth)
+        return truth
+
+    def _sample_sensors(self, k: int, t_s: float) -> None:
+        for name, sensor in self.devices.sensors.items():
+            if k % self.schedule.sensors[name]:
+                continue
+            msg = sensor.sample(self._truth(t_s))
+            if msg is not None:
+                self._inbox[name].append(msg)
+            if self.telemetry is not None and k % self.schedule.sensor_log == 0:
+                self._write_sensor(name, sensor.truth_and_measured())
+
+    def _run_fsw(self, k: int, t_s: float) -> None:
+        meas = Measurements(time_s=t_s, **{n: tuple(v) for n, v in self._inbox.items()})
+        for v in self._inbox.values():
+            v.clear()
+        self.commands = c = self.fsw.step(meas)
+        if c.mode != self.mode:
+            self._log_event(t_s, "INFO", "mode", f"{self.mode} -> {c.mode}")
+            self.mode = c.mode
+        self.devices.rods.command(np.asarray(c.dipole_body_Am2, dtype=float))
+        self._rod_off_step = None if c.rod_on_s is None else \
+            k + int(round(c.rod_on_s / self.s.time.physics_step_s))
+        self.devices.wheels.command(np.asarray(c.wheel_torque_Nm, dtype=float))
+
+    # -- actuation between instants -------------------------------------------------------
+    def _rods_active(self) -> bool:
+        rods = self.devices.rods
+        return bool(np.any(rods.target_body_Am2 != 0.0) or
+                    np.any(np.abs(rods.moment_body_Am2) > 1e-9))
+
+    def _advance(self, k0: int, k1: int) -> None:
+        p, rods, wheels = self.plant, self.devices.rods, self.devices.wheels
+        dt = self.s.time.physics_step_s
+        wheels_commanded = bool(np.any(wheels.command_Nm != 0.0))
+        if not (self._rods_active() or wheels_commanded or np.any(wheels.stuck)
+                or self._rod_off_step is not None and k0 <= self._rod_off_step < k1):
+            p.set_rod_torque(np.zeros(3))
+            p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
+            p.step(k1 - k0)
+            return
+        for k in range(k0, k1):
+            if k == self._rod_off_step:
+                rods.command(np.zeros(3))
+            m_mean = rods.mean_moment_over(dt)
+            rods.advance(dt)
+            b_body = q_rotate(q_conj(p.q_eci_body), self.env_stage.b_eci_at((k + 0.5) * dt))
+            p.set_rod_torque(rods.torque_body_Nm(b_body, m_mean))
+            p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
+            for i in np.flatnonzero(wheels.stuck):
+                p.lock_wheel(int(i))
+            p.step(1)
+
+    # -- records --------------------------------------------------------------------------
     def _sample(self, t_s: float) -> dict:
         p = self.plant
         p.forward()
-        q = p.q_eci_body
         if not (np.all(np.isfinite(p.data.qpos)) and np.all(np.isfinite(p.data.qvel))):
             raise Abort(f"non-finite state at t = {t_s:g} s")
-        R = p.data.xmat[p.bus_id].reshape(3, 3)
+        truth = self._truth(t_s)
+        q, r, v = truth.q_eci_body, truth.r_eci_m, truth.v_eci_mps
+        R_eci_body = q_to_R(q)
         tau_gravity_body = p.gravity_torque_about_com_body_Nm()
-        wheel_ctrl = p.data.ctrl[p._wheel_u].copy()
-        return {
-            "t_s": t_s,
-            "r_eci_m": p.r_eci_m,
-            "v_eci_mps": p.v_eci_mps,
-            "q_eci_body": q,
-            "w_body_radps": p.w_body_radps,
-            "wheel_speed_radps": p.wheel_speed_radps,
+        env = self.env_stage.sample
+        d = env.disturbances
+        b_body = R_eci_body.T @ truth.b_eci_T
+        sun_dir = truth.sun_eci_m - r
+        sun_dir = sun_dir / np.linalg.norm(sun_dir)
+        wheels, rods = self.devices.wheels, self.devices.rods
+        ws = truth.wheel_speed_radps
+        q_lvlh = R_to_q(R_eci_lvlh(r, v))
+        x = {
+            "t_s": t_s, "r_eci_m": r, "v_eci_mps": v, "q_eci_body": q,
+            "w_body_radps": truth.w_body_radps, "wheel_speed_radps": ws,
             "h_total_eci_Nms": p.spacecraft_angular_momentum_eci_Nms(),
             "tau_gravity_body_Nm": tau_gravity_body,
-            "tau_ext_eci_Nm": R @ tau_gravity_body,
-            "tau_wheels_body_Nm": -wheel_ctrl,
-            "tau_rods_body_Nm": np.zeros(3),
+            "tau_ext_eci_Nm": R_eci_body @ (tau_gravity_body + p.rod_torque_body_Nm
+                                            + self._dist_body_Nm),
+            "tau_wheels_body_Nm": -p.wheel_hinge_torque_Nm,
+            "tau_rods_body_Nm": p.rod_torque_body_Nm,
+            "tau_aero_body_Nm": NAN3 if d is None else d.aero_body_Nm,
+            "tau_srp_body_Nm": NAN3 if d is None else d.srp_body_Nm,
+            "tau_residual_body_Nm": NAN3 if d is None else d.residual_dipole_body_Nm,
+            "density_kgpm3": np.nan if d is None else d.rho_kgpm3,
+            "b_eci_T": truth.b_eci_T, "b_body_T": b_body, "sun_eci_unit": sun_dir,
+            "sunlit": truth.sunlit,
+            "sun_angle_rad": math.acos(min(1.0, max(-1.0, float(R_eci_body[:, 2] @ sun_dir)))),
+            "rod_moment_body_Am2": rods.moment_body_Am2, "rod_power_W": rods.power_W(),
+            "wheel_momentum_Nms": wheels.momentum_Nms(ws),
+            "wheel_motor_Nm": wheels.motor_torque_Nm(ws),
+            "wheel_power_W": float(np.sum(wheels.power_W(ws))),
             "dipole_cmd_body_Am2": np.asarray(self.commands.dipole_body_Am2, dtype=float),
             "wheel_torque_cmd_Nm": np.asarray(self.commands.wheel_torque_Nm, dtype=float),
             "mode": self.mode,
+            "att_err_321_rad": error_angles_321(q_lvlh, q),
         }
+        est = self.commands.estimate
+        if est is not None:
+            x["est_q_eci_body"] = np.asarray(est.q_eci_body, dtype=float)
+            x["est_w_body_radps"] = np.asarray(est.w_body_radps, dtype=float)
+            x["est_err_321_rad"] = error_angles_321(x["est_q_eci_body"], q)
+            x["est_sigma_321_rad"] = np.asarray(est.sigma_att_rad, dtype=float)
+            x["est_sigma_w_radps"] = np.asarray(est.sigma_w_radps, dtype=float)
+            x["est_nis"] = float(est.nis)
+            if est.r_ecef_m is not None:
+                R = truth.R_ecef_eci
+                x["nav_pos_err_m"] = float(np.linalg.norm(est.r_ecef_m - R @ r))
+                w_earth = np.array([0.0, 0.0, 7.292115146706979e-5])
+                v_true_ecef = R @ v - np.cross(w_earth, R @ r)
+                x["nav_vel_err_mps"] = float(np.linalg.norm(est.v_ecef_mps - v_true_ecef))
+        return x
 
     def _write_telemetry(self, t_s: float, x: dict) -> None:
         tm, t = self.telemetry, self.epoch_unix_ns + _ns(t_s)
@@ -149,9 +287,28 @@ class Simulation:
         tm.write("/truth/torques", t, {"gravity_gradient_body_Nm": x["tau_gravity_body_Nm"],
                                        "rods_body_Nm": x["tau_rods_body_Nm"],
                                        "wheels_body_Nm": x["tau_wheels_body_Nm"]})
+        tm.write("/truth/environment", t, {k: x[k] for k in (
+            "b_eci_T", "b_body_T", "sun_eci_unit", "sunlit", "sun_angle_rad")})
+        tm.write("/truth/disturbances", t, {
+            "aero_body_Nm": x["tau_aero_body_Nm"], "srp_body_Nm": x["tau_srp_body_Nm"],
+            "residual_dipole_body_Nm": x["tau_residual_body_Nm"],
+            "density_kgpm3": x["density_kgpm3"]})
+        tm.write("/truth/actuators", t, {k: x[k] for k in (
+            "rod_moment_body_Am2", "rod_power_W", "wheel_momentum_Nms", "wheel_motor_Nm",
+            "wheel_power_W")})
         tm.write("/fsw/command", t, {"dipole_body_Am2": x["dipole_cmd_body_Am2"],
                                      "wheel_torque_Nm": x["wheel_torque_cmd_Nm"]})
         tm.write("/fsw/status", t, {"mode": x["mode"]})
+        if "est_q_eci_body" in x:
+            tm.write("/fsw/estimate", t, {
+                "q_eci_body": x["est_q_eci_body"], "w_body_radps": x["est_w_body_radps"],
+                "sigma_att_rad": x["est_sigma_321_rad"],
+                "sigma_w_radps": x["est_sigma_w_radps"], "nis": x["est_nis"]})
+        tm.write("/errors", t, {
+            "attitude_error_321_rad": x["att_err_321_rad"],
+            "estimation_error_321_rad": x.get("est_err_321_rad", NAN3),
+            "nav_position_error_m": x.get("nav_pos_err_m", np.nan),
+            "nav_velocity_error_mps": x.get("nav_vel_err_mps", np.nan)})
         tm.write_transform(t, "eci", "body", x["r_eci_m"], x["q_eci_body"])
         p = self.plant
         if p.cubesat_id >= 0:
@@ -160,6 +317,32 @@ class Simulation:
                                            "q_eci_cubesat": p.q_eci_cubesat,
                                            "range_m": float(np.linalg.norm(r_c - x["r_eci_m"]))})
             tm.write_transform(t, "eci", "cubesat", r_c, p.q_eci_cubesat)
+
+    def _write_sensor(self, name: str, rec) -> None:
+        if rec is None:
+            return
+        t = self.epoch_unix_ns + _ns(rec.t_s)
+        m, tr, status = rec.measured, rec.truth, str(rec.status)
+        if name == "magnetometer":
+            values = {"b_sensor_T": m.b_sensor_T, "true_b_sensor_T": tr["b_sensor_T"],
+                      "valid": m.valid}
+        elif name == "star_tracker":
+            values = {"q_eci_sensor": m.q_eci_sensor, "true_q_eci_sensor": tr["q_eci_sensor"],
+                      "valid": m.valid}
+        elif name == "gps":
+            values = {"r_ecef_m": m.r_ecef_m, "v_ecef_mps": m.v_ecef_mps,
+                      "true_r_ecef_m": tr["r_ecef_m"], "true_v_ecef_mps": tr["v_ecef_mps"],
+                      "valid": m.valid}
+        elif name == "sun_sensor":
+            values = {"cos_angle": m.cos_angle, "true_cos_angle": tr["cos_angle"],
+                      "albedo": tr["albedo"], "valid": m.valid}
+        elif name == "wheel_tach":
+            values = {"speed_radps": NAN3 if m is None else m.speed_radps,
+                      "true_speed_radps": tr["speed_radps"]}
+        else:
+            values = {"u_body": m.u_body, "true_u_body": tr.get("u_body", NAN3),
+                      "range_m": tr.get("range_m", np.nan), "valid": m.valid}
+        self.telemetry.write(f"/sensors/{name}", t, values | {"status": status})
 
     # -- the loop ---------------------------------------------------------------------------
     def run(self, progress: Callable[[float, float], None] | None = None,
@@ -177,8 +360,11 @@ class Simulation:
                 t_s = k * step_s
                 if self._pending:
                     self._apply_events(k, t_s)
+                if k % sch.environment == 0:
+                    self._update_environment(t_s)
+                self._sample_sensors(k, t_s)
                 if k % sch.fsw == 0:
-                    self._run_fsw(t_s)
+                    self._run_fsw(k, t_s)
                 record = k % sch.record == 0 or k == sch.n_steps
                 telemetry = self.telemetry is not None and k % sch.telemetry == 0
                 if record or telemetry:
@@ -192,7 +378,7 @@ class Simulation:
                 if k >= sch.n_steps:
                     break
                 nxt = sch.next_stop(k, self._event_steps)
-                self.plant.step(nxt - k)
+                self._advance(k, nxt)
                 k = nxt
         except Abort as exc:
             status, reason = "aborted", str(exc)
@@ -216,7 +402,7 @@ class Simulation:
             metadata={"epoch_utc": s.time.epoch_utc})
 
 
-def output_dir(root: Path, name: str) -> Path:
+def output_dir(root, name: str):
     """logs/<scenario>/<UTC timestamp>/ (a suffix is added if it already exists)."""
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     base = root / name / stamp

@@ -18,6 +18,7 @@ WHEEL_JOINTS = ("rw_x", "rw_y", "rw_z")
 WHEEL_MOTORS = ("rw_x_motor", "rw_y_motor", "rw_z_motor")
 ROD_SITES = ("mtq_x", "mtq_y", "mtq_z")
 ROD_TORQUE_ACTUATORS = ("mtq_x_torque", "mtq_y_torque", "mtq_z_torque")
+DISTURBANCE_ACTUATORS = ("dist_x_torque", "dist_y_torque", "dist_z_torque")
 
 MAGNETOMETER_SITE = "magnetometer"
 STAR_TRACKER_SITE = "star_tracker"

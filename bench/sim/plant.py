@@ -181,6 +181,8 @@ class Plant:
         self._wheel_v = np.array(self._wheel_v, dtype=int)
         self._rod_u = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
                                 for a in names.ROD_TORQUE_ACTUATORS], dtype=int)
+        self._dist_u = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
+                                 for a in names.DISTURBANCE_ACTUATORS], dtype=int)
         self._free_q = np.array([m.jnt_qposadr[j] for j in range(m.njnt)
                                  if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE], dtype=int)
         self._free_v = np.array([m.jnt_dofadr[j] for j in range(m.njnt)
@@ -344,6 +346,35 @@ class Plant:
     def set_rod_torque(self, tau_body_Nm) -> None:
         """Magnetorquer torque m x B on the bus, body axes, N m."""
         self.data.ctrl[self._rod_u] = tau_body_Nm
+
+    def set_disturbance_torque(self, tau_body_Nm) -> None:
+        """Environmental disturbance torque (aero, SRP, residual dipole), body axes, N m."""
+        self.data.ctrl[self._dist_u] = tau_body_Nm
+
+    @property
+    def rod_torque_body_Nm(self) -> np.ndarray:
+        return self.data.ctrl[self._rod_u].copy()
+
+    @property
+    def wheel_hinge_torque_Nm(self) -> np.ndarray:
+        return self.data.ctrl[self._wheel_u].copy()
+
+    def lock_wheel(self, i: int) -> None:
+        """Seize wheel i: its relative speed goes to zero and its momentum passes to the
+        spacecraft (total angular momentum conserved), as an instantaneous rigid lock."""
+        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_subtreeVel(self.model, self.data)
+        h_before = self.data.subtree_angmom[self.bus_id].copy()
+        self.data.qvel[self._wheel_v[i]] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_subtreeVel(self.model, self.data)
+        dh_world = h_before - self.data.subtree_angmom[self.bus_id]
+        M = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, M)
+        v = self._bus_v
+        R = self.data.xmat[self.bus_id].reshape(3, 3)
+        I_body = M[v + 3:v + 6, v + 3:v + 6]
+        self.data.qvel[v + 3:v + 6] += np.linalg.solve(I_body, R.T @ dh_world)
 
     def step(self, n: int = 1) -> None:
         """Advance n physics steps (RK4, the model's timestep), re-centring the co-moving

@@ -20,8 +20,10 @@
         rgba="0.75 0.75 0.8 1"/>
     </default>
     <default class="wheel_motor">
-      <!-- Max torque 5 mN m: Table X asks for >= 2.96 mN m slew torque. -->
-      <motor gear="1" ctrlrange="-0.005 0.005"/>
+      <!-- Motor torque limit 5 mN m (Table X asks for >= 2.96 mN m) is enforced by the wheel
+           actuator model together with friction; the hinge ctrlrange leaves room for the
+           friction torque on top of a full braking command. -->
+      <motor gear="1" ctrlrange="-0.0055 0.0055"/>
     </default>
     <default class="sensor_site">
       <site type="box" size="0.015 0.015 0.01" group="2" rgba="0.2 0.8 0.2 1"/>
@@ -89,6 +91,11 @@
     <motor name="mtq_x_torque" site="mtq_frame" gear="0 0 0 1 0 0"/>
     <motor name="mtq_y_torque" site="mtq_frame" gear="0 0 0 0 1 0"/>
     <motor name="mtq_z_torque" site="mtq_frame" gear="0 0 0 0 0 1"/>
+    <!-- Environmental disturbance torques (aero, solar pressure, residual dipole), N m, bus
+         axes, evaluated by the environment models and held over the environment period. -->
+    <motor name="dist_x_torque" site="mtq_frame" gear="0 0 0 1 0 0"/>
+    <motor name="dist_y_torque" site="mtq_frame" gear="0 0 0 0 1 0"/>
+    <motor name="dist_z_torque" site="mtq_frame" gear="0 0 0 0 0 1"/>
   </actuator>
 
   <keyframe>

@@ -1,0 +1,122 @@
+"""The truth environment at the environment rate: Earth orientation, field, Sun, disturbances.
+
+Evaluated at each environment instant t_k (period T = rates.environment_period_s):
+- the truth GCRF->ITRS rotation (IAU 2006/2000A, ERFA c2t06a) is evaluated in full every
+  `SLOW_PERIOD_S` and advanced in between by the Earth rotation angle rate about the ITRS
+  pole, R(t) = R3(w (t - t_f)) R_f: precession-nutation moves the pole by < 1e-7 rad in 60 s;
+- the truth field B_eci at t_k and at t_k + T (position predicted as r + v T + g T^2 / 2),
+  linearly interpolated in between: the interpolation error along a LEO orbit at T = 1 s is
+  ~0.1 nT (the field rotates at ~2n in the body of the orbit; see docs/performance.md);
+- the Sun position (every `SLOW_PERIOD_S`: it moves 0.04 deg per minute as seen from the
+  Earth) and the sunlit fraction at each instant (held over the period);
+- the aerodynamic, solar-pressure and residual-dipole torques (held as body torques).
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
+from bench.astro.frames import R_ecef_eci, ecef_to_geodetic, pole_eci
+from bench.astro.quaternion import q_conj, q_rotate
+from bench.astro.time import Epoch
+from bench.environment.atmosphere import ExponentialAtmosphereConfig
+from bench.environment.disturbances import (
+    DisturbanceConfig,
+    DisturbanceTorques,
+    box_facets,
+    disturbance_torques,
+)
+from bench.environment.eclipse import EclipseConfig, ShadowModel, sunlit_fraction
+from bench.environment.sun import sun_eci_m
+from bench.geomag.models import load_field_model
+from bench.scenario.schema import Environment
+
+SLOW_PERIOD_S = 60.0
+
+
+def disturbance_config(env: Environment) -> DisturbanceConfig:
+    return DisturbanceConfig(
+        facets=box_facets(cp_offset_m=env.cp_offset_m, specular=env.specular,
+                          diffuse=env.diffuse),
+        cd=env.drag_coefficient,
+        residual_dipole_body_Am2=env.residual_dipole_Am2,
+        aero_on=env.aero, srp_on=env.srp, residual_dipole_on=env.residual_dipole,
+        atmosphere=ExponentialAtmosphereConfig(density_scale=env.density_scale),
+        eclipse=EclipseConfig(model=ShadowModel(env.eclipse_model)))
+
+
+def _R3(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass
+class EnvironmentSample:
+    t_s: float
+    R_ecef_eci: np.ndarray
+    b_eci_T: np.ndarray  # at t_s
+    b_next_eci_T: np.ndarray  # at t_s + period (predicted position)
+    sun_eci_m: np.ndarray
+    sunlit: float
+    disturbances: DisturbanceTorques | None
+
+
+class EnvironmentStage:
+    def __init__(self, env: Environment, epoch: Epoch, period_s: float):
+        self.env = env
+        self.epoch = epoch
+        self.period_s = period_s
+        self.field = load_field_model(env.field_model, env.field_degree)
+        self.field_year = self.field.at_year(epoch.decimal_year, env.field_extrapolate)
+        self.pole_eci = pole_eci(epoch)
+        self.disturbance = disturbance_config(env)
+        self.any_disturbance = env.aero or env.srp or env.residual_dipole
+        self.sample: EnvironmentSample | None = None
+        self._slow_t_s: float | None = None  # time of the last full Earth-orientation/Sun
+        self._R_slow = np.eye(3)
+        self._sun_slow = np.zeros(3)
+
+    def set_environment(self, env: Environment) -> None:
+        """Apply a scripted change of the switches (takes effect at the next instant)."""
+        self.env = env
+        self.disturbance = disturbance_config(env)
+        self.any_disturbance = env.aero or env.srp or env.residual_dipole
+
+    def _b_eci(self, R: np.ndarray, r_eci_m: np.ndarray) -> np.ndarray:
+        return R.T @ self.field_year.b_ecef_T(R @ r_eci_m)
+
+    def update(self, t_s: float, r_eci_m, v_eci_mps, q_eci_body) -> EnvironmentSample:
+        """Evaluate the environment at instant t_s for the spacecraft state given."""
+        if self._slow_t_s is None or t_s - self._slow_t_s >= SLOW_PERIOD_S - 1e-9:
+            epoch = self.epoch.plus_seconds(t_s)
+            self._slow_t_s, self._R_slow, self._sun_slow = t_s, R_ecef_eci(epoch), \
+                sun_eci_m(epoch)
+        R = _R3(W_EARTH_ERA_RADPS * (t_s - self._slow_t_s)) @ self._R_slow
+        sun = self._sun_slow
+        T = self.period_s
+        r = np.asarray(r_eci_m, dtype=float)
+        g = -MU_EARTH_M3PS2 * r / np.linalg.norm(r) ** 3
+        r_next = r + np.asarray(v_eci_mps) * T + 0.5 * g * T * T
+        b = self._b_eci(R, r)
+        b_next = self._b_eci(_R3(W_EARTH_ERA_RADPS * T) @ R, r_next)
+        dist = None
+        if self.any_disturbance:
+            _, _, h = ecef_to_geodetic(R @ r)
+            b_body = q_rotate(q_conj(np.asarray(q_eci_body, float)), b)
+            dist = disturbance_torques(self.disturbance, r, v_eci_mps, q_eci_body, sun, b_body,
+                                       h, self.pole_eci)
+        sunlit = dist.sunlit_fraction if dist is not None else sunlit_fraction(
+            r, sun, self.disturbance.eclipse)
+        self.sample = EnvironmentSample(t_s, R, b, b_next, sun, sunlit, dist)
+        return self.sample
+
+    def R_ecef_eci_at(self, t_s: float) -> np.ndarray:
+        s = self.sample
+        return _R3(W_EARTH_ERA_RADPS * (t_s - s.t_s)) @ s.R_ecef_eci
+
+    def b_eci_at(self, t_s: float) -> np.ndarray:
+        s = self.sample
+        f = (t_s - s.t_s) / self.period_s
+        return s.b_eci_T + f * (s.b_next_eci_T - s.b_eci_T)
