@@ -71,6 +71,8 @@ class Commands:
     wheel_torque_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     mode: str = "IDLE"
     estimate: Estimate | None = None
+    ideal_torque_body_Nm: np.ndarray | None = None  # the control law's torque before the
+    # actuator projection (logged beside the achieved torque)
 
 
 class FlightSoftware(Protocol):

@@ -189,7 +189,7 @@ def key_of(f: dataclasses.Field, cls=None) -> Key:
     if own is not None:
         return Key(own[0], scale=own[1])
     for si, (unit, scale) in FILE_UNITS.items():
-        if f.name.endswith(si):
+        if f.name.endswith(si) and not f.name[: -len(si)].endswith("_per"):  # not "N m per rad"
             return Key(f.name[: -len(si)] + unit, scale=scale)
     return Key(f.name)
 

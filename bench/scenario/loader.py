@@ -14,7 +14,8 @@ import numpy as np
 from bench.astro.constants import MU_EARTH_M3PS2, R_EARTH_M
 from bench.astro.time import Epoch
 from bench.fsw.interface import load_flight_software
-from bench.hardware import FaultKind, RodFault, WheelFault
+from bench.geomag.models import load_field_model
+from bench.hardware import FaultKind, ReactionWheels, RodFault, TorqueRods, WheelFault
 from bench.scenario.errors import ScenarioError
 from bench.scenario.fields import _key_text, key_of, parse_table
 from bench.scenario.schema import SENSOR_NAMES, Scenario, Time
@@ -231,6 +232,54 @@ def _check_timing(s: Scenario, f: str) -> None:
                                                  f"got {s.time.epoch_utc}")
 
 
+def _check_environment(s: Scenario, f: str) -> None:
+    env = s.environment
+    model = load_field_model(env.field_model)
+    year = Epoch.from_iso(s.time.epoch_utc).decimal_year
+    end_year = year + s.time.duration_s / (365.25 * 86400.0)
+    lo, hi = model.valid_years
+    if not env.field_extrapolate and not (lo <= year and end_year <= hi):
+        raise ScenarioError(f, "time.epoch_utc", f"expected an epoch within "
+                            f"{env.field_model}'s validity {lo:g}-{hi:g} (environment."
+                            f"field_model), got {year:.3f}; set environment.field_extrapolate "
+                            f"= true to extrapolate")
+    if env.field_degree is not None and env.field_degree > model.nmax:
+        raise ScenarioError(f, "environment.field_degree", f"expected at most "
+                            f"{env.field_model}'s degree {model.nmax}")
+    if env.specular + env.diffuse > 1.0:
+        raise ScenarioError(f, "environment.diffuse", "expected specular + diffuse <= 1")
+
+
+def _check_sensor_tables(s: Scenario, raw_sensors, f: str) -> None:
+    """A configured sensor that is not fitted would be silently ignored: refuse it."""
+    if not isinstance(raw_sensors, dict):
+        return
+    for name in SENSOR_NAMES:
+        if name in raw_sensors and name not in s.sensors.enabled:
+            raise ScenarioError(f, f"sensors.{name}", f"expected {name} in sensors.enabled "
+                                "(the table would have no effect)")
+
+
+def _check_fault_params(s: Scenario, f: str, key: str, target: str, value: dict) -> None:
+    """Dry-run the fault on a throwaway unit so bad parameters fail here, not mid-run."""
+    group, unit = target.split(".", 1)
+    params = {k: v for k, v in value.items() if k != "kind"}
+    try:
+        if group == "sensors":
+            from bench.sim.devices import make_sensor
+
+            sensor = make_sensor(unit, getattr(s.sensors, unit), np.random.default_rng(0))
+            sensor.inject_fault(value["kind"], **{k: np.asarray(v, dtype=float)
+                                                  for k, v in params.items()})
+        elif unit == "torque_rods":
+            TorqueRods(s.actuators.torque_rods).inject_fault(value["kind"], **params)
+        else:
+            ReactionWheels(s.actuators.reaction_wheels).inject_fault(value["kind"], **params)
+    except (ValueError, TypeError, IndexError) as exc:
+        raise ScenarioError(f, f"{key}.value", f"expected valid fault parameters ({exc})") \
+            from None
+
+
 def _check_events(s: Scenario, f: str) -> None:
     for n, e in enumerate(s.events):
         k = f"events[{n}]"
@@ -260,6 +309,7 @@ def _check_events(s: Scenario, f: str) -> None:
                 allowed = ", ".join(sorted(FAULT_PARAMS[e.target]))
                 raise ScenarioError(f, f"{k}.value.{sorted(extra)[0]}",
                                     f"unknown fault parameter; expected {allowed}")
+            _check_fault_params(s, f, k, e.target, e.value)
         elif e.value is not None:  # it would be silently ignored
             raise ScenarioError(f, f"{k}.value", "expected no value for a mode event (the "
                                                  "mode name is the target)")
@@ -344,6 +394,8 @@ def load_scenario(path: str | Path, overrides: list[str] = (), duration_s: float
     orbit_raw = raw.get("orbit")
     _check_orbit(s, f, set(orbit_raw) if isinstance(orbit_raw, dict) else set())
     _check_inertia(s, f)
+    _check_environment(s, f)
+    _check_sensor_tables(s, raw.get("sensors"), f)
     _check_events(s, f)
     _check_checks(s, f)
     if duration_s is not None:

@@ -75,6 +75,13 @@ def build_model(s: Scenario, file: str = "<scenario>") -> tuple[mujoco.MjModel, 
     """The scenario's model and its MJCF text (attached to the MCAP log)."""
     spec = load_spec()
     spec.option.timestep = s.time.physics_step_s
+    rw = s.actuators.reaction_wheels
+    hinge_limit = 1.05 * (rw.max_torque_Nm + rw.coulomb_Nm + rw.viscous_Nms_per_rad
+                          * rw.max_speed_radps)
+    for body, motor in zip(names.WHEEL_BODIES, names.WHEEL_MOTORS, strict=True):
+        rotor = spec.body(body)  # spin axis = rotor z: the wheel model's inertia, in MuJoCo
+        rotor.inertia = [rotor.inertia[0], rotor.inertia[1], rw.spin_inertia_kgm2]
+        spec.actuator(motor).ctrlrange = [-hinge_limit, hinge_limit]
     if not s.cubesat.enabled:
         for key in spec.keys:  # drop the CubeSat's 7 qpos / 6 qvel entries
             key.qpos = np.asarray(key.qpos)[:-7]

@@ -28,6 +28,21 @@ class Devices:
     wheels: ReactionWheels
 
 
+def make_sensor(name: str, config, rng: np.random.Generator, model: mujoco.MjModel | None = None):
+    """One sensor model; mounts from `model` (default: the Prox-1 model's sites)."""
+    if name == "magnetometer":
+        return Magnetometer(config, rng, rod_geometry_from_model(model))
+    if name == "gps":
+        return Gps(config, rng)
+    if name == "wheel_tach":
+        return WheelTach(config, rng)
+    site = {"star_tracker": names.STAR_TRACKER_SITE, "sun_sensor": names.SUN_SENSOR_SITE,
+            "target_los": names.IMAGER_SITES[0]}[name]
+    mount = None if model is None else site_mount(model, site)
+    cls = {"star_tracker": StarTracker, "sun_sensor": SunSensor, "target_los": TargetLos}[name]
+    return cls(config, rng, mount)
+
+
 def build_devices(s: Scenario, model: mujoco.MjModel) -> Devices:
     """Sensors get independent streams spawned from the scenario seed (one per sensor name,
     so adding a sensor does not change the others' noise)."""
@@ -35,18 +50,7 @@ def build_devices(s: Scenario, model: mujoco.MjModel) -> Devices:
     rng = {name: np.random.default_rng(seq) for name, seq in zip(SENSOR_NAMES, seeds,
                                                                   strict=True)}
     cfg = s.sensors
-    makers = {
-        "magnetometer": lambda: Magnetometer(cfg.magnetometer, rng["magnetometer"],
-                                             rod_geometry_from_model(model)),
-        "star_tracker": lambda: StarTracker(cfg.star_tracker, rng["star_tracker"],
-                                            site_mount(model, names.STAR_TRACKER_SITE)),
-        "gps": lambda: Gps(cfg.gps, rng["gps"]),
-        "sun_sensor": lambda: SunSensor(cfg.sun_sensor, rng["sun_sensor"],
-                                        site_mount(model, names.SUN_SENSOR_SITE)),
-        "wheel_tach": lambda: WheelTach(cfg.wheel_tach, rng["wheel_tach"]),
-        "target_los": lambda: TargetLos(cfg.target_los, rng["target_los"],
-                                        site_mount(model, names.IMAGER_SITES[0])),
-    }
-    sensors = {name: makers[name]() for name in SENSOR_NAMES if name in cfg.enabled}
+    sensors = {name: make_sensor(name, getattr(cfg, name), rng[name], model)
+               for name in SENSOR_NAMES if name in cfg.enabled}
     return Devices(sensors, TorqueRods(s.actuators.torque_rods),
                    ReactionWheels(s.actuators.reaction_wheels))

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh
 from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate, q_to_R
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
@@ -36,6 +37,7 @@ from bench.verify.results import RunResult
 
 NS = 1_000_000_000
 NAN3 = np.full(3, np.nan)
+W_EARTH_ECEF_RADPS = np.array([0.0, 0.0, W_EARTH_ERA_RADPS])
 
 
 def _ns(seconds: float) -> int:
@@ -260,23 +262,36 @@ class Simulation:
             "wheel_power_W": float(np.sum(wheels.power_W(ws))),
             "dipole_cmd_body_Am2": np.asarray(self.commands.dipole_body_Am2, dtype=float),
             "wheel_torque_cmd_Nm": np.asarray(self.commands.wheel_torque_Nm, dtype=float),
+            "ideal_torque_cmd_Nm": NAN3 if self.commands.ideal_torque_body_Nm is None else
+            np.asarray(self.commands.ideal_torque_body_Nm, dtype=float),
             "mode": self.mode,
             "att_err_321_rad": error_angles_321(q_lvlh, q),
         }
+        x.update(self._estimate_columns(truth))
+        return x
+
+    def _estimate_columns(self, truth: Truth) -> dict:
+        """The FSW estimate against truth; NaN columns while there is none (columns stay
+        aligned over the run)."""
         est = self.commands.estimate
-        if est is not None:
-            x["est_q_eci_body"] = np.asarray(est.q_eci_body, dtype=float)
-            x["est_w_body_radps"] = np.asarray(est.w_body_radps, dtype=float)
-            x["est_err_321_rad"] = error_angles_321(x["est_q_eci_body"], q)
-            x["est_sigma_321_rad"] = np.asarray(est.sigma_att_rad, dtype=float)
-            x["est_sigma_w_radps"] = np.asarray(est.sigma_w_radps, dtype=float)
-            x["est_nis"] = float(est.nis)
-            if est.r_ecef_m is not None:
-                R = truth.R_ecef_eci
-                x["nav_pos_err_m"] = float(np.linalg.norm(est.r_ecef_m - R @ r))
-                w_earth = np.array([0.0, 0.0, 7.292115146706979e-5])
-                v_true_ecef = R @ v - np.cross(w_earth, R @ r)
-                x["nav_vel_err_mps"] = float(np.linalg.norm(est.v_ecef_mps - v_true_ecef))
+        if est is None:
+            return {"est_q_eci_body": np.full(4, np.nan), "est_w_body_radps": NAN3,
+                    "est_err_321_rad": NAN3, "est_sigma_321_rad": NAN3,
+                    "est_sigma_w_radps": NAN3, "est_nis": np.nan, "nav_pos_err_m": np.nan,
+                    "nav_vel_err_mps": np.nan}
+        q_est = np.asarray(est.q_eci_body, dtype=float)
+        x = {"est_q_eci_body": q_est,
+             "est_w_body_radps": np.asarray(est.w_body_radps, dtype=float),
+             "est_err_321_rad": error_angles_321(q_est, truth.q_eci_body),
+             "est_sigma_321_rad": np.asarray(est.sigma_att_rad, dtype=float),
+             "est_sigma_w_radps": np.asarray(est.sigma_w_radps, dtype=float),
+             "est_nis": float(est.nis), "nav_pos_err_m": np.nan, "nav_vel_err_mps": np.nan}
+        if est.r_ecef_m is not None:
+            R, r, v = truth.R_ecef_eci, truth.r_eci_m, truth.v_eci_mps
+            r_ecef = R @ r
+            v_ecef = R @ v - np.cross(W_EARTH_ECEF_RADPS, r_ecef)
+            x["nav_pos_err_m"] = float(np.linalg.norm(est.r_ecef_m - r_ecef))
+            x["nav_vel_err_mps"] = float(np.linalg.norm(est.v_ecef_mps - v_ecef))
         return x
 
     def _write_telemetry(self, t_s: float, x: dict) -> None:
@@ -297,18 +312,19 @@ class Simulation:
             "rod_moment_body_Am2", "rod_power_W", "wheel_momentum_Nms", "wheel_motor_Nm",
             "wheel_power_W")})
         tm.write("/fsw/command", t, {"dipole_body_Am2": x["dipole_cmd_body_Am2"],
-                                     "wheel_torque_Nm": x["wheel_torque_cmd_Nm"]})
+                                     "wheel_torque_Nm": x["wheel_torque_cmd_Nm"],
+                                     "ideal_torque_body_Nm": x["ideal_torque_cmd_Nm"]})
         tm.write("/fsw/status", t, {"mode": x["mode"]})
-        if "est_q_eci_body" in x:
+        if self.commands.estimate is not None:
             tm.write("/fsw/estimate", t, {
                 "q_eci_body": x["est_q_eci_body"], "w_body_radps": x["est_w_body_radps"],
                 "sigma_att_rad": x["est_sigma_321_rad"],
                 "sigma_w_radps": x["est_sigma_w_radps"], "nis": x["est_nis"]})
         tm.write("/errors", t, {
             "attitude_error_321_rad": x["att_err_321_rad"],
-            "estimation_error_321_rad": x.get("est_err_321_rad", NAN3),
-            "nav_position_error_m": x.get("nav_pos_err_m", np.nan),
-            "nav_velocity_error_mps": x.get("nav_vel_err_mps", np.nan)})
+            "estimation_error_321_rad": x["est_err_321_rad"],
+            "nav_position_error_m": x["nav_pos_err_m"],
+            "nav_velocity_error_mps": x["nav_vel_err_mps"]})
         tm.write_transform(t, "eci", "body", x["r_eci_m"], x["q_eci_body"])
         p = self.plant
         if p.cubesat_id >= 0:

@@ -157,6 +157,7 @@ class Plant:
             str(names.MODEL_XML))
         self.data = mujoco.MjData(self.model)
         self._params = np.zeros(gk.N_PARAMS)
+        self._since_rebase = 0
         self.set_gravity(gravity)
         self._slot = _Slot(self.model, self.data, self._params)
         _install_callback()
@@ -229,6 +230,7 @@ class Plant:
         p[gk.P_ORIGIN_T] = self.data.time
 
     def _rebase(self) -> None:
+        self._since_rebase = 0
         q, v = self._bus_q, self._bus_v
         r_now, v_now = self._origin_now()
         self._shift_origin(r_now + self.data.qpos[q:q + 3], v_now + self.data.qvel[v:v + 3])
@@ -378,9 +380,11 @@ class Plant:
 
     def step(self, n: int = 1) -> None:
         """Advance n physics steps (RK4, the model's timestep), re-centring the co-moving
-        frame on the bus before every `REBASE_STEPS` steps."""
+        frame on the bus at least every `REBASE_STEPS` steps."""
         while n > 0:
-            k = min(n, REBASE_STEPS)
-            self._rebase()
+            if self._since_rebase >= REBASE_STEPS:
+                self._rebase()
+            k = min(n, REBASE_STEPS - self._since_rebase)
             mujoco.mj_step(self.model, self.data, nstep=k)
+            self._since_rebase += k
             n -= k

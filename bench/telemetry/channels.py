@@ -104,6 +104,8 @@ CHANNELS: tuple[Channel, ...] = (
     Channel("/fsw/command", "FswCommand", (
         Field("dipole_body_Am2", V, "A m^2", "body", "commanded torque-rod dipole"),
         Field("wheel_torque_Nm", V, "N m", "rotor axes", "commanded wheel motor torque"),
+        Field("ideal_torque_body_Nm", V, "N m", "body", "the control law's torque before the "
+              "torque-rod projection (NaN when no law ran); compare with /truth/torques"),
     ), "flight-software commands, held over the control cycle"),
     Channel("/fsw/status", "FswStatus", (
         Field("mode", S, "", "", "flight-software mode"),

@@ -39,7 +39,64 @@ def _momentum_change(h: History, idx: np.ndarray) -> float:
     return float(np.linalg.norm(hh[-1] - hh[0]))
 
 
+def _max_abs_axis(column: str):
+    def f(h: History, idx: np.ndarray) -> float:
+        if column not in h:
+            return float("nan")
+        return float(np.nanmax(np.abs(h[column][idx])))
+    return f
+
+
+def _percentile(column: str, q: float):
+    def f(h: History, idx: np.ndarray) -> float:
+        if column not in h:
+            return float("nan")
+        values = h[column][idx]
+        values = values[np.isfinite(values)]
+        return float(np.percentile(values, q)) if values.size else float("nan")
+    return f
+
+
+def _settle_time(threshold_radps: float):
+    """First time after which |w| stays below the threshold (to the window's end)."""
+    def f(h: History, idx: np.ndarray) -> float:
+        t = h["t_s"][idx]
+        above = np.flatnonzero(np.linalg.norm(h["w_body_radps"][idx], axis=1) >= threshold_radps)
+        if above.size == 0:
+            return float(t[0])
+        if above[-1] == len(t) - 1:
+            return float("inf")
+        return float(t[above[-1] + 1])
+    return f
+
+
+def _min_column(column: str):
+    def f(h: History, idx: np.ndarray) -> float:
+        return float(np.min(h[column][idx]))
+    return f
+
+
 METRICS: dict[str, Metric] = {m.name: m for m in [
+    Metric("max_abs_attitude_error", "angle",
+           "largest per-axis attitude control error: max over the window and the three axes "
+           "of |3-2-1 angles of q_lvlh^-1 q_true| (true attitude vs true LVLH)",
+           _max_abs_axis("att_err_321_rad")),
+    Metric("max_abs_estimation_error", "angle",
+           "largest per-axis attitude determination error: max of |3-2-1 angles of "
+           "q_est^-1 q_true| (the estimate's frame is the FSW's onboard inertial frame)",
+           _max_abs_axis("est_err_321_rad")),
+    Metric("p95_nav_position_error", "length",
+           "95th percentile of |onboard - true| position (ECEF) over the window",
+           _percentile("nav_pos_err_m", 95.0)),
+    Metric("p95_nav_velocity_error", "speed",
+           "95th percentile of |onboard - true| velocity (ECEF) over the window",
+           _percentile("nav_vel_err_mps", 95.0)),
+    Metric("detumble_time", "time",
+           "time after which |w| stays below 0.5 deg/s to the end of the window (inf if it "
+           "never settles)", _settle_time(0.5 * np.pi / 180.0)),
+    Metric("min_sun_angle", "angle",
+           "smallest true angle between the Sun and the imager boresight (+z body)",
+           _min_column("sun_angle_rad")),
     Metric("max_rate_norm", "angular_rate",
            "maximum of the true body-rate magnitude |w| (body relative to ECI)", _max_rate_norm),
     Metric("momentum_budget_residual", "angular_momentum",

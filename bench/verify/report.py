@@ -46,8 +46,12 @@ MAX_POINTS = 20_000  # per plotted line; longer series are min/max decimated (pe
 # metric name -> the plot (file stem under plots/) whose quantity it measures
 METRIC_PLOTS: dict[str, str] = {
     "max_rate_norm": "rates",
+    "detumble_time": "rates",
     "momentum_budget_residual": "momentum",
     "momentum_change": "momentum",
+    "max_abs_attitude_error": "attitude_error",
+    "max_abs_estimation_error": "estimation_error",
+    "min_sun_angle": "sun_angle",
 }
 
 _AXES = ("x", "y", "z")

@@ -1,0 +1,41 @@
+"""B-dot detumbling (Stickler & Alfriend 1974; gain of Avanzini & Giulietti, "Magnetic
+detumbling of a rigid spacecraft", JGCD 35(4), 2012).
+
+    m = -(k / |B|) d(b_hat)/dt,   k = 2 n (1 + sin xi_m) J_min
+
+with b_hat = B/|B| the measured field direction in body axes, n the orbital mean motion,
+xi_m the inclination of the orbit to the geomagnetic equator and J_min the smallest principal
+moment of inertia. The unit-vector derivative makes the law insensitive to the field's
+magnitude changes along the orbit; Avanzini & Giulietti show this gain gives the fastest
+decay of the rate for a rigid body in a dipole field (the decay time constant is
+~1 / (n (1 + sin xi_m)) per unit of J_max/J_min). The derivative comes from successive
+magnetometer samples one control period apart (flight rule 1: samples from the measurement
+window only). The dipole is saturated at m_max per axis by scaling the whole vector, so its
+direction is kept.
+"""
+
+import math
+
+import numpy as np
+
+
+def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm2: float
+              ) -> float:
+    """k = 2 n (1 + sin xi_m) J_min (Avanzini & Giulietti 2012), kg m^2 / s."""
+    return 2.0 * mean_motion_radps * (1.0 + math.sin(inclination_geomag_rad)) * j_min_kgm2
+
+
+def saturate_per_axis(m_Am2: np.ndarray, m_max_Am2: float) -> np.ndarray:
+    """Scale the vector so no axis exceeds m_max (direction kept)."""
+    peak = float(np.max(np.abs(m_Am2)))
+    return m_Am2 * (m_max_Am2 / peak) if peak > m_max_Am2 else m_Am2
+
+
+def bdot_dipole(b_prev_body_T: np.ndarray, b_now_body_T: np.ndarray, dt_s: float,
+                gain: float, m_max_Am2: float) -> np.ndarray:
+    """The B-dot dipole (A m^2, body axes) from two field samples dt_s apart."""
+    u_prev = b_prev_body_T / np.linalg.norm(b_prev_body_T)
+    b_norm = float(np.linalg.norm(b_now_body_T))
+    u_now = b_now_body_T / b_norm
+    m = -(gain / b_norm) * (u_now - u_prev) / dt_s
+    return saturate_per_axis(m, m_max_Am2)

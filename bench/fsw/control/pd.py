@@ -1,0 +1,23 @@
+"""Quaternion PD attitude law (paper Eqs 61-63, Hamilton scalar-first form).
+
+    q_e = q_ref^-1 (x) q_hat,   u = -Kp (2 sgn(q_e,w) q_e,vec) - Kd (w_hat - w_ref)
+
+with q_ref the desired attitude (e.g. LVLH, q_eci_lvlh), w_ref the reference frame's rate in
+body axes (so the derivative acts on the rate relative to LVLH, DESIGN §5), and the per-axis
+gains of `gains.design_pd_gains` (2 q_e,vec equals the error angles to first order, so the
+linear design carries over). The sign flip picks the shorter rotation.
+"""
+
+import numpy as np
+
+from bench.astro.quaternion import q_conj, q_mul, q_rotate
+
+
+def pd_torque(q_eci_ref: np.ndarray, q_eci_body: np.ndarray, w_body_radps: np.ndarray,
+              w_ref_eci_radps: np.ndarray, kp_Nm_per_rad: np.ndarray,
+              kd_Nms_per_rad: np.ndarray) -> np.ndarray:
+    """Ideal control torque, N m, body axes."""
+    q_e = q_mul(q_conj(q_eci_ref), q_eci_body)
+    angle_vec = 2.0 * np.sign(q_e[0] if q_e[0] != 0 else 1.0) * q_e[1:]
+    w_ref_body = q_rotate(q_conj(q_eci_body), w_ref_eci_radps)
+    return -kp_Nm_per_rad * angle_vec - kd_Nms_per_rad * (w_body_radps - w_ref_body)

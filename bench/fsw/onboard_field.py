@@ -1,0 +1,40 @@
+"""The onboard geomagnetic model: a truncated spherical-harmonic model at the onboard position,
+rotated to the flight software's inertial frame with its onboard Earth model.
+
+By default the onboard model is not the truth model: WMM2020 truncated at degree 8 (an older
+model carried in flight code, used past its 2025 validity), where the bench's truth is the
+full WMM2025; the difference at 500 km is a few hundred nT, which the filter's measurement
+noise must cover.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.astro.frames import R_ecef_eci, R_ecef_eci_gmst
+from bench.astro.time import Epoch
+from bench.geomag.models import load_field_model
+
+
+@dataclass(frozen=True)
+class OnboardFieldConfig:
+    model: str = "WMM2020"
+    degree: int = 8
+    frame: str = "gmst"  # onboard Earth model: "gmst" (paper) or "iau2006"
+
+
+class OnboardField:
+    def __init__(self, config: OnboardFieldConfig, epoch: Epoch):
+        self.epoch = epoch
+        self.frame = config.frame
+        model = load_field_model(config.model, config.degree)
+        self.year = model.at_year(epoch.decimal_year, allow_extrapolation=True)
+
+    def R_ecef_eci(self, t_s: float) -> np.ndarray:
+        e = self.epoch.plus_seconds(t_s)
+        return R_ecef_eci_gmst(e) if self.frame == "gmst" else R_ecef_eci(e)
+
+    def b_eci_T(self, t_s: float, r_eci_m: np.ndarray) -> np.ndarray:
+        """Model field at onboard ECI position r (onboard frame), T."""
+        R = self.R_ecef_eci(t_s)
+        return R.T @ self.year.b_ecef_T(R @ r_eci_m)

@@ -1,0 +1,59 @@
+"""The loop's environment stage and actuation: Earth orientation between full evaluations,
+field interpolation along an orbit, and the rods' torque in the plant.
+
+References: ERFA c2t06a (SOFA) for the Earth orientation; the WMM2025 field evaluated exactly
+at the spacecraft's position (bench.geomag, itself tested against NOAA's tables) for the
+interpolation; m x B for the rods (Wertz §19.1)."""
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bench.astro.constants import MU_EARTH_M3PS2
+from bench.astro.elements import ClassicalElements, coe_to_rv
+from bench.astro.frames import R_ecef_eci
+from bench.astro.time import Epoch
+from bench.scenario.schema import Environment
+from bench.sim.environment_stage import SLOW_PERIOD_S, EnvironmentStage
+
+EPOCH = Epoch.from_iso("2026-03-20T12:00:00Z")
+
+
+def _rotation_angle(R):
+    return float(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+
+
+def test_earth_orientation_between_full_evaluations():
+    stage = EnvironmentStage(Environment(aero=False, srp=False, residual_dipole=False), EPOCH,
+                             1.0)
+    r, v = coe_to_rv(ClassicalElements(6878137.0, 0.0, 0.9, 0.1, 0.0, 0.0))
+    stage.update(0.0, r, v, [1, 0, 0, 0])
+    for dt in (0.5, 1.0, 17.3, SLOW_PERIOD_S - 0.1):
+        exact = R_ecef_eci(EPOCH.plus_seconds(dt))
+        assert _rotation_angle(stage.R_ecef_eci_at(dt) @ exact.T) < 1e-7
+
+
+def _two_body(t_end, r0, v0, t_eval):
+    def rhs(_t, y):
+        return np.concatenate([y[3:], -MU_EARTH_M3PS2 * y[:3] / np.linalg.norm(y[:3]) ** 3])
+    sol = solve_ivp(rhs, (0, t_end), np.concatenate([r0, v0]), t_eval=t_eval, rtol=1e-12,
+                    atol=1e-6, method="DOP853")
+    return sol.y[:3].T, sol.y[3:].T
+
+
+def test_field_interpolation_stays_within_1_nT_along_a_leo_orbit():
+    """Issue 4: a cheaper scheme than evaluating the field at the physics rate must stay
+    within 1 nT of the exact field along a LEO orbit. The stage evaluates at 1 s instants and
+    interpolates linearly; compare with the exact field at the true position every 0.1 s."""
+    env = Environment(aero=False, srp=False, residual_dipole=False)
+    stage = EnvironmentStage(env, EPOCH, 1.0)
+    r0, v0 = coe_to_rv(ClassicalElements(6878137.0, 0.0, np.radians(97.4), 0.3, 0.0, 0.0))
+    t = np.arange(0.0, 600.0 + 1e-9, 0.1)
+    rs, vs = _two_body(600.0, r0, v0, t)
+    worst = 0.0
+    for i, ti in enumerate(t):
+        if i % 10 == 0:
+            stage.update(ti, rs[i], vs[i], [1, 0, 0, 0])
+        R = stage.R_ecef_eci_at(ti)
+        exact = R.T @ stage.field_year.b_ecef_T(R @ rs[i])
+        worst = max(worst, float(np.linalg.norm(stage.b_eci_at(ti) - exact)))
+    assert worst < 1e-9, f"{worst * 1e9:.3f} nT"  # measured 2026-12-13: see docs/performance.md
