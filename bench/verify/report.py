@@ -475,6 +475,14 @@ def _mode_changes(h: History) -> list[float]:
     return [float(t[i]) for i in range(1, len(labels)) if labels[i] != labels[i - 1]]
 
 
+def _has_data(h: History, column: str) -> bool:
+    """Recorded and not all NaN (e.g. estimate columns of a run with no estimator)."""
+    if column not in h:
+        return False
+    x = h[column]
+    return x.dtype.kind not in "fc" or bool(np.isfinite(x).any())
+
+
 def write_plots(result: RunResult, plot_dir: Path) -> list[tuple[_Plot, Path]]:
     """Draw every plot whose columns the run recorded; return (plot, path) in PLOTS order."""
     h = result.history
@@ -488,7 +496,8 @@ def write_plots(result: RunResult, plot_dir: Path) -> list[tuple[_Plot, Path]]:
         changes = []
     written = []
     for p in PLOTS:
-        if not all(c in h for c in p.needs) or (p.any_of and not any(c in h for c in p.any_of)):
+        if not all(_has_data(h, c) for c in p.needs) or (
+                p.any_of and not any(_has_data(h, c) for c in p.any_of)):
             continue
         related = [c for c in result.checks if METRIC_PLOTS.get(c.metric) == p.name]
         fig = p.draw(_Ctx(h, t_s, tx, related, changes))

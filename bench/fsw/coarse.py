@@ -1,0 +1,240 @@
+"""Coarse ADCS flight software: B-dot detumble, magnetometer-only MEKF, PD pointing to LVLH
+through the torque rods, flight rule 1 time sharing, and the DETUMBLE -> COARSE_POINT mode
+logic (paper sections IV.C.2 and V.B).
+
+Control cycle (flight rule 1). Each cycle of length T (the scenario's fsw period) starts with
+the dipole command; the rods are energised for `actuation_s`, then off. A magnetometer reading
+is used only if its time tag falls at least `settle_s` after the rods went off (their field
+decays with the rods' time constant), so the estimator sees one clean reading per cycle,
+taken at the end of the cycle, and propagates through the actuation window. With
+`time_sharing = false` the rods stay on the whole cycle and every reading is used.
+
+Modes. DETUMBLE: B-dot on consecutive clean readings. The rate used for the mode logic is
+|w_perp| from the same two readings (Eq. 68 corrected, `rate_from_two_field_samples`),
+low-pass filtered. DETUMBLE -> COARSE_POINT when it stays below `point_rate_deg_s` for
+`dwell_s`; back to DETUMBLE (hysteresis) when it exceeds `detumble_rate_deg_s`.
+COARSE_POINT: PD on the quaternion error to the onboard LVLH (Eqs 16, 21-22 gains, 61-63
+quaternion form) once the filter's attitude sigma is below `point_sigma_deg`; until then it
+keeps damping with B-dot.
+
+The MEKF starts when the detumble has brought the rate below `point_rate_deg_s` (the
+start of the dwell), from the last two clean readings (rate from Eq. 68, attitude unknown:
+identity with the config's lost-in-space sigma). It uses the onboard field model at the
+GPS-derived onboard position (GpsNavigator) and the known rod torque in its propagation.
+It is not run during the tumble itself: at several deg/s with one reading per second a
+magnetometer-only filter locks onto wrong attitudes with a collapsed covariance (measured
+on coarse_detumble_v1: 50-170 deg errors at 0.2 deg sigma), and detumble does not need
+it. A fall back to DETUMBLE drops the estimate.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bench.astro.constants import MU_EARTH_M3PS2
+from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
+from bench.astro.quaternion import R_to_q, q_conj, q_rotate
+from bench.astro.time import Epoch
+from bench.fsw.control.bdot import bdot_dipole, bdot_gain
+from bench.fsw.control.gains import design_pd_gains
+from bench.fsw.control.pd import pd_torque
+from bench.fsw.control.rods import dipole_for_torque
+from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
+from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
+from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
+from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class Config:
+    """[fsw.config] of a coarse scenario (keys in file units: *_deg, *_deg_s, *_nT)."""
+
+    initial_mode: str = "DETUMBLE"
+    m_max_Am2: float = 10.0  # Table VIII
+    actuation_s: float = 0.6  # rods on at the start of each cycle
+    settle_s: float = 0.3  # wait after switch-off before a reading counts (6 rod tau)
+    time_sharing: bool = True  # flight rule 1
+    bdot_geomag_inclination_deg: float = 60.0  # xi_m of the gain (orbit to geomag equator)
+    rate_filter_s: float = 60.0  # low-pass time constant of the mode-logic rate
+    point_rate_deg_s: float = 0.3
+    detumble_rate_deg_s: float = 1.0
+    dwell_s: float = 600.0
+    point_sigma_deg: float = 15.0
+    disturbance_torque_Nm: float = 66.7e-6  # gain design: Table IX worst-case sum
+    allowed_error_deg: float = 40.0  # gain design: ADC-3
+    torque_method: str = "projection"  # or "clip" (the paper's)
+    mag_noise_nT: float = 300.0  # sensor noise + onboard-model error + bias (unknown)
+    onboard_field_model: str = "WMM2020"
+    onboard_field_degree: int = 8
+    onboard_frame: str = "gmst"
+
+    def __post_init__(self):
+        if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
+            raise ValueError("initial_mode must be DETUMBLE or COARSE_POINT")
+        if self.torque_method not in ("projection", "clip"):
+            raise ValueError("torque_method must be projection or clip")
+        if not 0 < self.actuation_s:
+            raise ValueError("actuation_s must be > 0")
+
+
+@dataclass
+class _Clean:
+    """The last clean magnetometer reading."""
+
+    t_s: float
+    b_body_T: np.ndarray
+
+
+@dataclass
+class _ModeState:
+    mode: str
+    rate_filt_radps: float = float("inf")
+    below_since_s: float | None = None
+    above_since_s: float | None = None
+    history: list = field(default_factory=list)
+
+
+class CoarseAdcs:
+    """The coarse flight software (docs/fsw.md): `step(Measurements) -> Commands`."""
+
+    Config = Config
+
+    def __init__(self, config: Config | None, context: FswContext):
+        c = config or Config()
+        self.c = c
+        self.T = context.fsw_period_s
+        if c.time_sharing and c.actuation_s + c.settle_s >= self.T:
+            raise ValueError(f"actuation_s + settle_s must be < the control period {self.T} s")
+        J = np.asarray(context.inertia_kgm2, dtype=float)
+        self.J = J
+        epoch = Epoch.from_iso(context.epoch_utc_iso)
+        self.nav = GpsNavigator(GpsNavConfig(frame=c.onboard_frame), epoch)
+        self.field = OnboardField(OnboardFieldConfig(c.onboard_field_model,
+                                                     c.onboard_field_degree,
+                                                     c.onboard_frame), epoch)
+        self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9), J)
+        self.modes = _ModeState(c.initial_mode)
+        self.prev: _Clean | None = None
+        self.last: _Clean | None = None
+        self.dipole = np.zeros(3)
+        self.torque_est = np.zeros(3)
+        self.gains = None  # designed at the first GPS fix (needs the orbit rate)
+        self.k_bdot = None
+
+    def command_mode(self, mode: str) -> None:
+        self.modes = _ModeState(mode)
+
+    # -- helpers --------------------------------------------------------------------------
+    def _design(self, r, v) -> None:
+        n = math.sqrt(MU_EARTH_M3PS2 / float(np.linalg.norm(r)) ** 3)
+        J = np.diag(self.J)
+        self.k_bdot = bdot_gain(n, self.c.bdot_geomag_inclination_deg * DEG, float(J.min()))
+        self.gains = design_pd_gains(self.J, n, self.c.disturbance_torque_Nm,
+                                     self.c.allowed_error_deg * DEG)
+
+    def _clean_readings(self, meas: Measurements, t_s: float) -> list:
+        if not self.c.time_sharing:
+            return [m for m in meas.magnetometer if m.valid]
+        window_start = t_s - self.T + self.c.actuation_s + self.c.settle_s
+        return [m for m in meas.magnetometer if m.valid and m.t_s >= window_start - 1e-9]
+
+    def _update_mode(self, t_s: float, rate: float) -> None:
+        ms, c = self.modes, self.c
+        if not math.isfinite(rate):
+            return
+        a = min(1.0, self.T / c.rate_filter_s)
+        ms.rate_filt_radps = rate if not math.isfinite(ms.rate_filt_radps) else \
+            (1 - a) * ms.rate_filt_radps + a * rate
+        r = ms.rate_filt_radps
+        if ms.mode == "DETUMBLE":
+            if r < c.point_rate_deg_s * DEG:
+                ms.below_since_s = t_s if ms.below_since_s is None else ms.below_since_s
+                if t_s - ms.below_since_s >= c.dwell_s:
+                    ms.mode, ms.below_since_s = "COARSE_POINT", None
+            else:
+                ms.below_since_s = None
+        elif ms.mode == "COARSE_POINT" and r > c.detumble_rate_deg_s * DEG:
+            ms.mode = "DETUMBLE"
+            self.mekf.state = None
+
+    # -- the cycle ------------------------------------------------------------------------
+    def step(self, meas: Measurements) -> Commands:
+        t = meas.time_s
+        for fix in meas.gps:
+            if fix.valid:
+                self.nav.update(fix.t_s, fix.r_ecef_m, fix.v_ecef_mps)
+                if self.gains is None:
+                    self._design(self.nav.r_eci_m, self.nav.v_eci_mps)
+        clean = self._clean_readings(meas, t)
+        rate_perp = float("nan")
+        for m in clean:
+            self.prev, self.last = self.last, _Clean(m.t_s, np.asarray(m.b_sensor_T, float))
+            if self.prev is not None:
+                dt = self.last.t_s - self.prev.t_s
+                rate_perp = float(np.linalg.norm(rate_from_two_field_samples(
+                    self.prev.b_body_T, self.last.b_body_T, dt)))
+            self._filter(m)
+        self._update_mode(t, rate_perp)
+        if self.mekf.state is not None:  # to the start of this cycle
+            self.mekf.propagate(t, self.torque_est)
+        return self._control(t)
+
+    def _filter(self, m) -> None:
+        if not self.nav.initialised:
+            return
+        if self.modes.mode == "DETUMBLE" and self.modes.below_since_s is None:
+            return
+        r, _ = self.nav.state_at(m.t_s)
+        b_model = self.field.b_eci_T(m.t_s, r)
+        if self.mekf.state is None:
+            if self.prev is None:
+                return
+            w0 = rate_from_two_field_samples(self.prev.b_body_T, self.last.b_body_T,
+                                             self.last.t_s - self.prev.t_s)
+            self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
+        self.mekf.propagate(m.t_s, self.torque_est)
+        self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
+
+    def _control(self, t: float) -> Commands:
+        c = self.c
+        dipole = np.zeros(3)
+        ideal = None
+        st = self.mekf.state
+        pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
+                    and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < c.point_sigma_deg * DEG)
+        if pointing and self.last is not None:
+            r, v = self.nav.state_at(t)
+            q_ref = R_to_q(R_eci_lvlh(r, v))
+            w_ref = w_lvlh_eci_eci_radps(r, v)
+            ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
+                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+            b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
+            dipole = dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method)
+        elif self.prev is not None and self.k_bdot is not None:
+            dt = self.last.t_s - self.prev.t_s
+            if dt > 0:
+                dipole = bdot_dipole(self.prev.b_body_T, self.last.b_body_T, dt, self.k_bdot,
+                                     c.m_max_Am2)
+        b_now = self.last.b_body_T if self.last is not None else np.zeros(3)
+        duty = c.actuation_s / self.T if c.time_sharing else 1.0
+        self.torque_est = np.cross(dipole, b_now) * duty
+        return Commands(dipole_body_Am2=dipole, wheel_torque_Nm=np.zeros(3),
+                        rod_on_s=c.actuation_s if c.time_sharing else None,
+                        mode=self.modes.mode, estimate=self._estimate(t),
+                        ideal_torque_body_Nm=ideal)
+
+    def _estimate(self, t: float) -> Estimate | None:
+        st = self.mekf.state
+        if st is None:
+            return None
+        sd = np.sqrt(np.diag(st.P))
+        r_ecef = v_ecef = None
+        if self.nav.initialised:
+            r, v = self.nav.state_at(t)
+            r_ecef, v_ecef = self.nav.to_ecef(t, r, v)
+        return Estimate(q_eci_body=st.q_eci_body.copy(), w_body_radps=st.w_body_radps.copy(),
+                        sigma_att_rad=sd[:3], sigma_w_radps=sd[3:], nis=st.nis,
+                        r_ecef_m=r_ecef, v_ecef_mps=v_ecef)

@@ -1,0 +1,508 @@
+"""Coarse attitude determination: magnetometer-only multiplicative EKF (paper section V.B).
+
+The paper (Eqs 50-69, after Sturm II 2005) sets up a Kalman filter on the reduced state
+``[δq, ω]`` and stops there ("does not convert that reduced state vector back into the full
+state vector"). This module completes it as a multiplicative EKF (Markley & Crassidis,
+"Fundamentals of Spacecraft Attitude Determination and Control", 2014, §6.2.4; Lefferts,
+Markley & Shuster 1982):
+
+- the full attitude estimate ``q̂ = q_eci_body`` (Hamilton, scalar-first) and the body rate
+  ``ω̂`` (body relative to ECI, body axes) are kept outside the filter;
+- the filter state is the error ``x = [δθ, δω]``, body-referenced: ``q = q̂ ⊗ δq(δθ)``,
+  ``δq ≈ [1, δθ/2]``, ``ω = ω̂ + δω``; it is zero after every reset;
+- after each update ``q̂ ← q̂ ⊗ δq(δθ)``, ``ω̂ ← ω̂ + δω``, ``δθ ← 0`` (with the covariance
+  reset Jacobian, see `MagMekf.update_mag`).
+
+Departures from the printed paper (DESIGN §5; docs/estimation.md):
+
+- Eq. 58: ``δq4 = sqrt(1 − |δq_v|²)`` (printed without the square). Here ``δq`` is built
+  from the rotation vector, ``δq = [cos(|δθ|/2), sin(|δθ|/2) δθ/|δθ|]``, which is unit for any
+  size of correction.
+- Eq. 59: with Hamilton ``q_eci_body`` the error is body-referenced, ``q = q̂ ⊗ δq`` (printed
+  ``δq ⊗ q̂``, the JPL-product form of the same body-referenced error). The predicted body
+  field is ``b = R(q)ᵀ b_eci = R(δq)ᵀ b̂`` with ``b̂ = R(q̂)ᵀ b_eci``; ``R(δq)ᵀ ≈ I − [δθ×]``
+  gives ``b ≈ b̂ + [b̂×] δθ``, so the sensitivity is ``H = [[b̂×], 0]`` on δθ, i.e. ``+2[b̂×]`` on
+  the vector part of δq (Eq. 65's printed matrix is symmetric, which a cross-product
+  matrix cannot be). Tested by finite differences through the reset.
+- Eq. 60: the error dynamics are ``δθ̇ = −[ω×] δθ + δω`` (top-left −[ω×], top-right I for δθ;
+  the paper's ½ belongs to the δq parameterisation) and, for the gyrostat
+  ``J ω̇ = −ω × (J ω + h_w) + τ``, ``δω̇ = J⁻¹([(J ω + h_w)×] − [ω×] J) δω``; the printed
+  (4,6) entry divides by J2 where it must divide by J1. The wheel momentum ``h_w`` is an
+  input (zero in coarse mode). Tested by finite differences of the propagated state.
+- Eq. 51 (Φ ≈ I + A Δt) is replaced by ``Φ = exp(F Δt)`` over sub-steps of at most
+  ``max_substep_s``, with the discrete process noise from Van Loan's method (Van Loan 1978,
+  "Computing integrals involving the matrix exponential", IEEE TAC 23(3)).
+- Eq. 55 is replaced by the Joseph form ``P = (I − KH) P (I − KH)ᵀ + K R Kᵀ``.
+- Eq. 68: with ``dB/dt = −ω × B`` in body axes, ``ω⊥ = −(B × dB/dt)/|B|²`` (printed with
+  ``B2 − B3`` and the opposite sign), after subtracting the model field's own rate of
+  change: `rate_from_two_field_samples`.
+- Eq. 64 (δq̇) is not needed: δθ is zero after every reset, so only P is propagated with F.
+
+Additions the paper does not have, each needed for a 90° lost-in-space start (tests and
+numbers in docs/estimation.md): the covariance reset Jacobian (`reset_jacobian`); the
+measurement's second-order term as extra noise while P is large (`linearization_noise`);
+a covariance reset to P0 when the recent NIS says the filter has locked onto a wrong
+attitude (``MagMekfConfig.reset_nis_mean``).
+
+Units are SI (T, rad, rad/s, N m, N m s, s). This module is flight software: it imports
+only numpy and bench.astro, and never sees truth (the `nees` helper takes truth as
+arguments for the bench's tests and logs).
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate, q_to_rotvec
+
+# Default rate process noise. Unmodelled torque: the paper's Table IX worst case is the
+# residual magnetic torque, 50 uN m; on Ixx ≈ 3.8 kg m^2 that is a = 1.3e-5 rad/s^2. It is
+# modelled as white angular acceleration whose RMS in a 1 Hz bandwidth (the rate the FSW
+# propagates and samples the magnetometer at) equals a: sqrt(q) = a / sqrt(1 Hz)
+# = 1.3e-5 rad/s^2/sqrt(Hz). The rate then random-walks by sqrt(q Δt) = 4.2e-5 rad/s per
+# 10 s sample. With 100 nT on a ~30 uT field the filter bandwidth is (q/r)^(1/4) ≈ 0.035
+# rad/s, so a persistent 50 uN m torque the filter is not told about lags the attitude by
+# ~a/bandwidth² ≈ 0.6° (ADC-3.2 allows 20°). Three times larger (a·sqrt(10 s), "the rate
+# change over one sample") weakens the observability about the field so much that 2 of 12
+# 90° lost-in-space starts had not converged after one orbit (docs/estimation.md).
+_DISTURBANCE_TORQUE_NM = 50e-6
+_INERTIA_AXIS_KGM2 = 3.8
+_BANDWIDTH_HZ = 1.0
+DEFAULT_RATE_NOISE = _DISTURBANCE_TORQUE_NM / _INERTIA_AXIS_KGM2 / math.sqrt(_BANDWIDTH_HZ)
+
+
+@dataclass(frozen=True)
+class MagMekfConfig:
+    """Parameters of the magnetometer MEKF; they never change at run time.
+
+    mag_noise_T: 1-sigma white noise per magnetometer axis, T (R = σ² I, paper Eq. 66). It
+        should also cover the onboard field model's error; 100 nT by default.
+    rate_noise_radps2_rtHz: spectral density (square root) of the white angular
+        acceleration driving the rate random walk, rad/s²/√Hz. Default: tuned for
+        unmodelled disturbance torques of ~50 µN m on ~3.8 kg m² (Table IX residual
+        magnetic torque; derivation at `DEFAULT_RATE_NOISE`).
+    attitude_noise_rad_rts: spectral density (square root) of white noise on the attitude
+        kinematics, rad/√s: small, it only keeps P well conditioned.
+    initial_attitude_sigma_rad, initial_rate_sigma_radps: P0 = diag(σθ² I, σω² I) (Eq. 69
+        with separate attitude and rate blocks). Defaults: a lost-in-space attitude
+        (σ = 90°) and the post-detumble rate bound of ADC-2 (0.5 deg/s).
+    normalize_field: process the unit vector b/|b| (insensitive to the field magnitude,
+        e.g. to a magnetometer scale-factor or model-magnitude error) instead of the full
+        vector in tesla. Then R = (σ/|b_meas|)² I and the innovation's along-field
+        component is second order, so the NIS has ~2 effective degrees of freedom, not 3.
+    linearization_noise: add the covariance of the measurement's second-order term to S
+        (`linearization_noise`), so that large initial errors are corrected gradually;
+        negligible once converged.
+    reset_nis_mean, reset_window: divergence guard. When the mean NIS of the last
+        ``reset_window`` updates exceeds ``reset_nis_mean`` the covariance is reset to P0
+        (the estimate is kept) and ``state.n_covariance_resets`` counts it. The default,
+        a mean of 10 over 6 samples (χ²₁₈ > 60, probability 2e-6 for a consistent filter),
+        only acts on a filter that has locked onto a wrong attitude. ``math.inf`` disables it.
+    max_substep_s: longest integration / covariance sub-step of `MagMekf.propagate`, s.
+    """
+
+    mag_noise_T: float = 100e-9
+    rate_noise_radps2_rtHz: float = DEFAULT_RATE_NOISE
+    attitude_noise_rad_rts: float = 1e-6
+    initial_attitude_sigma_rad: float = math.pi / 2.0
+    initial_rate_sigma_radps: float = math.radians(0.5)
+    normalize_field: bool = False
+    linearization_noise: bool = True
+    reset_nis_mean: float = 10.0
+    reset_window: int = 6
+    max_substep_s: float = 1.0
+
+    def __post_init__(self):
+        for name in ("mag_noise_T", "initial_attitude_sigma_rad", "initial_rate_sigma_radps",
+                     "max_substep_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value > 0")
+        for name in ("rate_noise_radps2_rtHz", "attitude_noise_rad_rts"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value >= 0")
+        if not self.reset_nis_mean > 0.0:
+            raise ValueError(f"MagMekfConfig.reset_nis_mean = {self.reset_nis_mean!r}: "
+                             "expected > 0 (math.inf disables the reset)")
+        if not (isinstance(self.reset_window, int) and self.reset_window >= 1):
+            raise ValueError(f"MagMekfConfig.reset_window = {self.reset_window!r}: "
+                             "expected an integer >= 1")
+
+
+@dataclass
+class MagMekfState:
+    """The filter's runtime state (the error state itself is zero between updates).
+
+    q_eci_body: attitude estimate q̂, maps body components to ECI, scalar-first, unit.
+    w_body_radps: body rate estimate ω̂ (body relative to ECI, body axes).
+    P: 6x6 covariance of the error state [δθ (rad), δω (rad/s)], body axes.
+    t_s: onboard time of the estimate.
+    innovation: last measurement innovation ν (T, or dimensionless with normalize_field).
+    nis: last normalised innovation squared νᵀ S⁻¹ ν (nan before the first update).
+    recent_nis: the NIS of the last ``config.reset_window`` updates (divergence guard).
+    n_covariance_resets: how many times the divergence guard reset P to P0.
+    """
+
+    q_eci_body: np.ndarray
+    w_body_radps: np.ndarray
+    P: np.ndarray
+    t_s: float
+    innovation: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    nis: float = math.nan
+    recent_nis: list[float] = field(default_factory=list)
+    n_covariance_resets: int = 0
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix: ``skew(a) @ b == np.cross(a, b)``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def predicted_field_body(q_eci_body: np.ndarray, b_eci_T: np.ndarray) -> np.ndarray:
+    """Measurement function: the field in body axes, ``b̂ = R(q̂)ᵀ b_eci``."""
+    return q_rotate(q_conj(q_eci_body), b_eci_T)
+
+
+def measurement_jacobian(b_pred_body: np.ndarray) -> np.ndarray:
+    """H (3x6) of the body-frame field on the error state [δθ, δω]: ``[[b̂×], 0]``.
+
+    From ``b(δθ) = R(q̂ ⊗ δq(δθ))ᵀ b_eci = R(δq)ᵀ b̂ ≈ (I − [δθ×]) b̂ = b̂ + [b̂×] δθ``.
+    For the unit-vector measurement pass ``b̂/|b̂|`` (the norm is unchanged to first order).
+    On the vector part of δq (δθ = 2 δq_v) this is ``+2[b̂×]`` (DESIGN §5).
+    """
+    H = np.zeros((3, 6))
+    H[:, 0:3] = skew(b_pred_body)
+    return H
+
+
+def linearization_noise(b_pred_body: np.ndarray, P_att: np.ndarray) -> np.ndarray:
+    """Covariance (3x3) of the measurement's neglected second-order term, for δθ ~ N(0, P_att).
+
+    ``R(δq)ᵀ b̂ = b̂ + b̂ × δθ + ½ δθ × (δθ × b̂) + O(δθ³)``; component i of the quadratic
+    term is ``δθᵀ M_i δθ`` with ``M_i = ½ (sym(b̂ e_iᵀ) − b̂_i I)``, and for a Gaussian δθ
+    ``Cov(δθᵀ M_i δθ, δθᵀ M_j δθ) = 2 tr(M_i P M_j P)``. Adding it to S is the measurement
+    covariance of the Gaussian second-order filter (Jazwinski 1970, §9.3; Maybeck 1982,
+    vol. 2, §12.3), i.e. an underweighting that only acts while P is large: it is
+    ~|b̂| σθ² (≈ 0.4 nT at σθ = 0.2°) after convergence, but keeps a 90° lost-in-space
+    start from collapsing P on the first, badly linearised, updates.
+    """
+    b = np.asarray(b_pred_body, dtype=float)
+    A = []
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = 1.0
+        M = 0.25 * (np.outer(b, e) + np.outer(e, b)) - 0.5 * b[i] * np.eye(3)
+        A.append(M @ P_att)
+    return np.array([[2.0 * float(np.sum(A[i] * A[j].T)) for j in range(3)] for i in range(3)])
+
+
+def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
+                          h_wheels_body_Nms: np.ndarray | None = None,
+                          inertia_inv: np.ndarray | None = None) -> np.ndarray:
+    """F (6x6) of the linearised error dynamics ``ẋ = F x`` for x = [δθ, δω] (Eq. 60, fixed).
+
+    ``δθ̇ = −[ω×] δθ + δω`` (body-referenced error, q = q̂ ⊗ δq) and, from
+    ``J ω̇ = −ω × (J ω + h_w) + τ`` with τ and h_w known inputs,
+    ``J δω̇ = −δω × (J ω + h_w) − ω × J δω = ([(J ω + h_w)×] − [ω×] J) δω``.
+    For a diagonal J and h_w = 0 the (4,5) entry is (J2 − J3) ω3 / J1 and the (4,6) entry
+    (J2 − J3) ω2 / J1 (the paper prints / J2 for the latter).
+    """
+    w = np.asarray(w_body_radps, dtype=float)
+    J = np.asarray(inertia_kgm2, dtype=float)
+    h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
+    Jinv = np.linalg.inv(J) if inertia_inv is None else inertia_inv
+    W = skew(w)
+    F = np.zeros((6, 6))
+    F[0:3, 0:3] = -W
+    F[0:3, 3:6] = np.eye(3)
+    F[3:6, 3:6] = Jinv @ (skew(J @ w + h) - W @ J)
+    return F
+
+
+def discretize(F: np.ndarray, Qc: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Φ = expm(F dt) and Qd = ∫₀^dt Φ(s) Qc Φ(s)ᵀ ds by Van Loan's method (F held constant).
+
+    The 12x12 block exponential is `expm_taylor` (scipy's Padé ``expm`` costs ~3 ms per
+    call on these small matrices, which made the filter the bench's bottleneck).
+    """
+    n = F.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -F
+    M[:n, n:] = Qc
+    M[n:, n:] = F.T
+    E = expm_taylor(M * dt_s)
+    Phi = E[n:, n:].T
+    Qd = Phi @ E[:n, n:]
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+def expm_taylor(A: np.ndarray, order: int = 10) -> np.ndarray:
+    """Matrix exponential by scaling and squaring a truncated Taylor series.
+
+    A is scaled by 2^-s so that its 1-norm is ≤ 1/2, the series is summed to ``order``
+    (truncation ≤ 0.5^11/11! ≈ 1e-11 relative), then squared s times (Moler & Van Loan
+    2003, "Nineteen dubious ways to compute the exponential of a matrix", method 3).
+    Accurate to ~1e-12 against scipy's ``expm`` for the filter's matrices (tested).
+    """
+    norm = float(np.max(np.sum(np.abs(A), axis=0)))
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    X = A / (2.0 ** s)
+    E = np.eye(A.shape[0]) + X
+    term = X
+    for k in range(2, order + 1):
+        term = term @ X / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def _derivative(q, w, J, Jinv, tau, h):
+    # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ
+    qdot = 0.5 * q_mul(q, np.array([0.0, w[0], w[1], w[2]]))
+    wdot = Jinv @ (tau - np.cross(w, J @ w + h))
+    return qdot, wdot
+
+
+def propagate_rigid_body(q_eci_body: np.ndarray, w_body_radps: np.ndarray, dt_s: float,
+                         inertia_kgm2: np.ndarray,
+                         torque_body_Nm: np.ndarray | None = None,
+                         h_wheels_body_Nms: np.ndarray | None = None,
+                         max_substep_s: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """RK4 of the gyrostat attitude and rate over dt_s (sub-steps ≤ max_substep_s).
+
+    Torque and wheel momentum are held constant (zero-order hold) over the interval. The
+    quaternion is renormalised after every sub-step.
+    """
+    J = np.asarray(inertia_kgm2, dtype=float)
+    Jinv = np.linalg.inv(J)
+    tau = np.zeros(3) if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
+    h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
+    q = np.asarray(q_eci_body, dtype=float)
+    w = np.asarray(w_body_radps, dtype=float)
+    n = max(1, math.ceil(dt_s / max_substep_s - 1e-9))
+    hstep = dt_s / n
+    for _ in range(n):
+        q, w = _rk4_step(q, w, hstep, J, Jinv, tau, h)
+    return q, w
+
+
+def _rk4_step(q, w, dt, J, Jinv, tau, h):
+    k1q, k1w = _derivative(q, w, J, Jinv, tau, h)
+    k2q, k2w = _derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h)
+    k3q, k3w = _derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h)
+    k4q, k4w = _derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h)
+    q = q + dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+    w = w + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
+    return q_normalize(q), w
+
+
+class MagMekf:
+    """Magnetometer-only multiplicative EKF on [δθ, ω] with the full quaternion kept outside.
+
+    Usage: ``initialize(q0, w0, t0)``, then for each cycle ``propagate(t, torque, h_w)`` to
+    the measurement time and ``update_mag(t, b_meas_body_T, b_model_eci_T)``. The estimate
+    is ``self.state`` (`MagMekfState`).
+
+    >>> f = MagMekf(MagMekfConfig(), np.diag([3.78, 3.80, 1.21]))
+    >>> s = f.initialize(np.array([1.0, 0, 0, 0]), np.zeros(3), 0.0)
+    >>> s = f.propagate(10.0)
+    >>> nu = f.update_mag(10.0, np.array([2e-5, 0, 1e-5]), np.array([2e-5, 0, 1e-5]))
+    >>> float(np.abs(nu).max())
+    0.0
+    """
+
+    def __init__(self, config: MagMekfConfig, inertia_kgm2: np.ndarray):
+        J = np.array(inertia_kgm2, dtype=float)
+        if J.shape != (3, 3) or not np.allclose(J, J.T) or np.any(np.linalg.eigvalsh(J) <= 0):
+            raise ValueError(f"inertia_kgm2 must be a symmetric positive definite 3x3, got {J!r}")
+        self.config = config
+        self._J = J
+        self._Jinv = np.linalg.inv(J)
+        self._Qc = np.diag([config.attitude_noise_rad_rts ** 2] * 3
+                           + [config.rate_noise_radps2_rtHz ** 2] * 3)
+        self.state: MagMekfState | None = None
+
+    @property
+    def inertia_kgm2(self) -> np.ndarray:
+        return self._J.copy()
+
+    def initialize(self, q_eci_body: np.ndarray, w_body_radps: np.ndarray, t_s: float,
+                   P: np.ndarray | None = None) -> MagMekfState:
+        """Start from ``q_eci_body``, ``w_body_radps`` at onboard time ``t_s``.
+
+        P defaults to diag(σθ² I, σω² I) from the config (paper Eq. 69). A rate from
+        `rate_from_two_field_samples` is the natural ``w_body_radps`` at a lost-in-space
+        start (its along-field component is unknown: leave it zero).
+        """
+        P = self.initial_covariance() if P is None else np.array(P, dtype=float)
+        if P.shape != (6, 6):
+            raise ValueError(f"P must be 6x6, got shape {P.shape}")
+        self.state = MagMekfState(q_eci_body=q_normalize(q_eci_body),
+                                  w_body_radps=np.array(w_body_radps, dtype=float),
+                                  P=P, t_s=float(t_s))
+        return self.state
+
+    def initial_covariance(self) -> np.ndarray:
+        """P0 = diag(σθ² I, σω² I) from the config (paper Eq. 69)."""
+        c = self.config
+        return np.diag([c.initial_attitude_sigma_rad ** 2] * 3
+                       + [c.initial_rate_sigma_radps ** 2] * 3)
+
+    def _require_state(self) -> MagMekfState:
+        if self.state is None:
+            raise RuntimeError("MagMekf used before initialize()")
+        return self.state
+
+    def propagate(self, t_s: float, torque_body_Nm: np.ndarray | None = None,
+                  h_wheels_body_Nms: np.ndarray | None = None) -> MagMekfState:
+        """Predict the estimate and covariance from ``state.t_s`` to ``t_s``.
+
+        torque_body_Nm: the known external torque (e.g. commanded rod dipole × model field),
+        held over the interval; h_wheels_body_Nms: the wheel momentum, body axes (zero in
+        coarse mode). The estimate is integrated by RK4 and P by Φ = expm(F dt) with Van
+        Loan's Qd on each sub-step of at most ``config.max_substep_s`` (paper Eqs 50-52,
+        with the fixed Eq. 60), F evaluated at the sub-step's mean rate.
+        """
+        s = self._require_state()
+        dt = float(t_s) - s.t_s
+        if dt < -1e-9:
+            raise ValueError(f"cannot propagate backwards from t = {s.t_s} s to {t_s} s")
+        if dt <= 1e-9:
+            return s
+        tau = np.zeros(3) if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
+        h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
+        n = max(1, math.ceil(dt / self.config.max_substep_s - 1e-9))
+        step = dt / n
+        q, w, P = s.q_eci_body, s.w_body_radps, s.P
+        for _ in range(n):
+            q, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h)
+            # F at the sub-step's mid rate: Φ is then second-order accurate in the step.
+            F = error_dynamics_matrix(0.5 * (w + w_next), self._J, h, self._Jinv)
+            Phi, Qd = discretize(F, self._Qc, step)
+            P = Phi @ P @ Phi.T + Qd
+            w = w_next
+        s.q_eci_body, s.w_body_radps, s.P = q, w, 0.5 * (P + P.T)
+        s.t_s = float(t_s)
+        return s
+
+    def update_mag(self, t_s: float, b_meas_body_T: np.ndarray,
+                   b_model_eci_T: np.ndarray) -> np.ndarray:
+        """Correct with one magnetometer sample; return the innovation ν.
+
+        b_meas_body_T: the measured field in body axes (sensor-to-body rotation, bias and
+        rod-field removal are the caller's job). b_model_eci_T: the onboard model field
+        (IGRF/WMM at the onboard position) in ECI. The filter must already be propagated to
+        ``t_s``. ``ν = b_meas − R(q̂)ᵀ b_model``, ``H = [[b̂×], 0]``, ``S = H P Hᵀ + R``,
+        ``K = P Hᵀ S⁻¹`` (Eq. 53), Joseph-form covariance, then the multiplicative reset
+        ``q̂ ← q̂ ⊗ δq(δθ)``, ``ω̂ ← ω̂ + δω``. The reset also maps the covariance to the new
+        reference: the error after the reset is ``(I − ½[δθ×])(δθ_true − δθ)`` to second
+        order (BCH on ``δq(δθ)⁻¹ ⊗ δq(δθ_true)``), so ``P ← G P Gᵀ``,
+        ``G = diag(I − ½[δθ×], I)``. Records ``state.nis = νᵀ S⁻¹ ν``.
+        """
+        s = self._require_state()
+        if abs(float(t_s) - s.t_s) > 1e-6:
+            raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
+                             "propagate() first")
+        c = self.config
+        b_meas = np.asarray(b_meas_body_T, dtype=float)
+        b_pred = predicted_field_body(s.q_eci_body, np.asarray(b_model_eci_T, dtype=float))
+        if c.normalize_field:
+            n_meas = math.sqrt(float(b_meas @ b_meas))
+            n_pred = math.sqrt(float(b_pred @ b_pred))
+            if n_meas <= 0.0 or n_pred <= 0.0:
+                raise ValueError("cannot normalise a zero field vector")
+            z, h_pred = b_meas / n_meas, b_pred / n_pred
+            r = (c.mag_noise_T / n_meas) ** 2
+        else:
+            z, h_pred, r = b_meas, b_pred, c.mag_noise_T ** 2
+        nu = z - h_pred
+        H = measurement_jacobian(h_pred)
+        P = s.P
+        PHt = P @ H.T
+        S = H @ PHt + r * np.eye(3)
+        if c.linearization_noise:
+            S = S + linearization_noise(h_pred, P[0:3, 0:3])
+        K = np.linalg.solve(S, PHt.T).T  # S symmetric: K = P Hᵀ S⁻¹
+        dx = K @ nu
+        IKH = np.eye(6) - K @ H
+        P = IKH @ P @ IKH.T + r * (K @ K.T)
+        dtheta = dx[0:3]
+        G = reset_jacobian(dtheta)
+        P = G @ P @ G.T
+        s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dtheta)))
+        s.w_body_radps = s.w_body_radps + dx[3:6]
+        s.P = 0.5 * (P + P.T)
+        s.innovation = nu
+        s.nis = float(nu @ np.linalg.solve(S, nu))
+        s.recent_nis = (s.recent_nis + [s.nis])[-c.reset_window:]
+        if (len(s.recent_nis) == c.reset_window
+                and sum(s.recent_nis) / c.reset_window > c.reset_nis_mean):
+            s.P = self.initial_covariance()
+            s.recent_nis = []
+            s.n_covariance_resets += 1
+        return nu.copy()
+
+
+def reset_jacobian(dtheta_rad: np.ndarray) -> np.ndarray:
+    """G (6x6) mapping the post-update error onto the reset estimate's error.
+
+    After ``q̂⁺ = q̂ ⊗ δq(a)`` the true error is ``log(δq(a)⁻¹ ⊗ δq(b))``
+    ``= (b − a) − ½ a × b + O(3) = (I − ½[a×])(b − a) + O(3)`` (BCH, Hamilton product), so
+    ``G = diag(I − ½[a×], I)`` with ``a`` the applied correction δθ.
+    """
+    G = np.eye(6)
+    G[0:3, 0:3] -= 0.5 * skew(np.asarray(dtheta_rad, dtype=float))
+    return G
+
+
+def attitude_error_vector(q_est_eci_body: np.ndarray, q_true_eci_body: np.ndarray) -> np.ndarray:
+    """Body-referenced error rotation vector δθ of ``q_true = q_est ⊗ δq(δθ)``, rad."""
+    return q_to_rotvec(q_mul(q_conj(q_est_eci_body), q_true_eci_body))
+
+
+def nees(state: MagMekfState, q_true_eci_body: np.ndarray, w_true_body_radps: np.ndarray) -> float:
+    """Normalised estimation error squared ``eᵀ P⁻¹ e``, e = [δθ_true, ω_true − ω̂].
+
+    For the bench's tests and logs: truth is passed in, never read by the filter. A
+    consistent filter gives a chi-square variable with 6 degrees of freedom (mean 6).
+    """
+    e = np.concatenate((attitude_error_vector(state.q_eci_body, q_true_eci_body),
+                        np.asarray(w_true_body_radps, dtype=float) - state.w_body_radps))
+    return float(e @ np.linalg.solve(state.P, e))
+
+
+def rate_from_two_field_samples(b1_body_T: np.ndarray, b2_body_T: np.ndarray, dt_s: float,
+                                bdot_model_body_Tps: np.ndarray | None = None) -> np.ndarray:
+    """Body rate component perpendicular to the field from two samples (Eq. 68, corrected).
+
+    In body axes ``dB/dt = R_body_eci dB_eci/dt − ω × B``. Two samples give ``dB/dt``, and
+    since ``B × (ω × B) = |B|² ω⊥``,
+    ``ω⊥ = −B × (dB/dt_meas − dB/dt_model) / |B|²``. The component of ω along B is
+    unobservable from two samples; the function returns ω⊥ (rad/s, body axes) only.
+    It uses the midpoint ``B = (b1 + b2)/2`` and ``dB/dt = (b2 − b1)/dt`` (second-order
+    accurate: relative error ≈ (ω dt)²/12 in a pure rotation).
+
+    bdot_model_body_Tps: the onboard model's rate of change of the field *seen from
+    inertial space*, expressed in body axes at the midpoint time:
+    ``R(q̂)ᵀ (b_eci(t2) − b_eci(t1)) / dt`` with b_eci from the onboard field model along
+    the onboard orbit and q̂ the best attitude available. After detumble this term is
+    ~2n ≈ 0.13 deg/s × |B| and must be removed. With no attitude at all (lost in space)
+    pass zeros (the default) and accept a bias of up to
+    ``|b̂_eci × db_eci/dt| / |b_eci|`` (~2n); magnitude changes of the field do not bias
+    ω⊥, only the rotation of its direction does.
+    """
+    b1 = np.asarray(b1_body_T, dtype=float)
+    b2 = np.asarray(b2_body_T, dtype=float)
+    if not dt_s > 0.0:
+        raise ValueError(f"dt_s = {dt_s!r}: expected > 0")
+    b_mid = 0.5 * (b1 + b2)
+    n2 = float(b_mid @ b_mid)
+    if not n2 > 0.0:
+        raise ValueError("field samples average to zero: rate undefined")
+    bdot = (b2 - b1) / dt_s
+    if bdot_model_body_Tps is not None:
+        bdot = bdot - np.asarray(bdot_model_body_Tps, dtype=float)
+    return -np.cross(b_mid, bdot) / n2

@@ -1,0 +1,145 @@
+"""Coarse control laws against independent expectations: B-dot dissipates rotational energy,
+the rod dipole respects its limits and reproduces the ideal torque when that is possible, and
+the quaternion PD law behaves as the linear design assumes (paper Eqs 61-63)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bench.astro.quaternion import q_from_axis_angle, q_from_rotvec, q_mul, q_rotate
+from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
+from bench.fsw.control.pd import pd_torque
+from bench.fsw.control.rods import dipole_for_torque
+
+vec = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
+
+
+def _rotate_field(b_body, w_body, dt):
+    """Body-frame field after dt of rigid rotation at w with a fixed inertial field:
+    b(t+dt) = R(w dt)^T b(t) (the body turns by w dt, the field appears to turn back)."""
+    return q_rotate(q_from_rotvec(-w_body * dt), b_body)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec, vec)
+def test_bdot_dipole_opposes_dbdt_and_does_negative_work(b_dir, w_dir):
+    """Stickler & Alfriend 1974: m ∝ −dB/dt, so for a pure rotation (dB/dt = −ω × B) the
+    torque m × B has τ · ω = −(k/|B|) |B| |ω⊥|² ≤ 0: B-dot can only remove energy."""
+    if np.linalg.norm(b_dir) < 0.1 or np.linalg.norm(w_dir) < 0.1:
+        return
+    b0 = 30e-6 * b_dir / np.linalg.norm(b_dir)
+    w = math.radians(5.0) * w_dir / np.linalg.norm(w_dir)
+    dt = 1.0
+    b1 = _rotate_field(b0, w, dt)
+    m = bdot_dipole(b0, b1, dt, gain=1e-3, m_max_Am2=10.0)
+    bdot = (b1 - b0) / dt
+    assert m @ bdot <= 1e-12 * np.linalg.norm(m) * np.linalg.norm(bdot)
+    tau = np.cross(m, b1)
+    assert tau @ w <= 1e-15
+    assert np.max(np.abs(m)) <= 10.0 + 1e-12
+
+
+def test_bdot_unsaturated_matches_the_continuous_law():
+    """Small step, no saturation: m = −(k/|B|) d(b̂)/dt with d(b̂)/dt = −ω × b̂ (exact rigid
+    rotation of a constant field); the two-sample difference is the derivative at the
+    interval's midpoint, to second order in ω dt."""
+    b0 = np.array([20e-6, -10e-6, 25e-6])
+    w = np.radians([0.3, -0.2, 0.1])
+    dt = 0.1
+    b1 = _rotate_field(b0, w, dt)
+    k = bdot_gain(0.0011, math.radians(60.0), 1.21)
+    m = bdot_dipole(b0, b1, dt, k, 1e6)
+    u_mid = (b0 + b1) / np.linalg.norm(b0 + b1)
+    expected = -(k / np.linalg.norm(b1)) * (-np.cross(w, u_mid))
+    assert np.allclose(m, expected, rtol=1e-5, atol=0)
+
+
+def test_bdot_gain_is_avanzini_giulietti():
+    """k = 2 n (1 + sin ξm) J_min: at ξm = 0 it is 2 n J_min (Avanzini & Giulietti 2012,
+    Eq. 30), and it doubles from the equatorial to the polar geomagnetic orbit."""
+    n, j = 1.1e-3, 1.21
+    assert bdot_gain(n, 0.0, j) == pytest.approx(2 * n * j, rel=1e-15)
+    assert bdot_gain(n, math.pi / 2, j) == pytest.approx(2 * bdot_gain(n, 0.0, j), rel=1e-15)
+
+
+def test_saturation_keeps_direction():
+    m = np.array([30.0, -5.0, 12.0])
+    s = saturate_per_axis(m, 10.0)
+    assert np.max(np.abs(s)) == pytest.approx(10.0)
+    assert np.allclose(np.cross(s, m), 0.0, atol=1e-12) and s @ m > 0
+
+
+@settings(max_examples=300, deadline=None)
+@given(vec, vec, st.floats(1e-6, 1e-2), st.sampled_from(["projection", "clip"]))
+def test_rod_dipole_never_exceeds_its_limit(u_dir, b_dir, u_mag, method):
+    if np.linalg.norm(b_dir) < 1e-3:
+        return
+    b = 40e-6 * b_dir / np.linalg.norm(b_dir)
+    m = dipole_for_torque(u_mag * u_dir, b, 10.0, method)
+    assert np.max(np.abs(m)) <= 10.0 * (1 + 1e-12)
+    # a dipole's torque has no component along the field
+    assert abs(np.cross(m, b) @ b) <= 1e-12 * np.linalg.norm(m) * (b @ b) + 1e-300
+
+
+@pytest.mark.parametrize("method", ["projection", "clip"])
+def test_rod_torque_equals_the_ideal_torque_when_u_is_perpendicular_to_b(method):
+    """u ⊥ B and |B × u| / |B|² within limits: m × B = u exactly (both methods)."""
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        b = rng.normal(size=3) * 20e-6
+        u = np.cross(b, rng.normal(size=3))
+        u *= 1e-4 / np.linalg.norm(u)  # 100 µN m: ≤ 10 A m² at |B| ≥ 10 µT
+        m = dipole_for_torque(u, b, 10.0, method)
+        if np.max(np.abs(np.cross(b, u))) / (b @ b) > 10.0:
+            continue
+        assert np.allclose(np.cross(m, b), u, rtol=1e-12, atol=1e-18)
+
+
+def test_rod_torque_is_the_projection_of_u_off_the_field():
+    """u with a component along B: the achieved torque is u − (u·b̂) b̂ (least squares)."""
+    b = np.array([10e-6, 20e-6, -15e-6])
+    u = np.array([3e-5, -1e-5, 2e-5])
+    m = dipole_for_torque(u, b, 100.0)
+    bh = b / np.linalg.norm(b)
+    assert np.allclose(np.cross(m, b), u - (u @ bh) * bh, rtol=1e-12, atol=1e-20)
+
+
+def test_clip_changes_direction_projection_does_not():
+    b = np.array([1e-6, 0.0, 30e-6])  # field near z: large x/y dipoles needed
+    u = np.array([2e-3, 1e-3, 0.0])
+    m_p = dipole_for_torque(u, b, 10.0, "projection")
+    m_c = dipole_for_torque(u, b, 10.0, "clip")
+    m_ideal = np.cross(b, u) / (b @ b)
+    assert np.allclose(np.cross(m_p, m_ideal), 0.0, atol=1e-9)
+    assert np.linalg.norm(np.cross(m_c, m_ideal)) > 1e-3 * np.linalg.norm(m_c) ** 2
+
+
+KP = np.array([8.3e-5, 8.6e-5, 9.5e-5])
+KD = np.array([2.0e-2, 2.1e-2, 1.1e-2])
+
+
+def test_pd_small_error_is_the_linear_law():
+    """A small rotation δθ of the body from the reference: u ≈ −Kp δθ (2 q_e,vec = δθ to
+    first order), the linear design of Eqs 21-22."""
+    q_ref = q_from_axis_angle(np.array([0.3, 0.5, -0.8]) / np.linalg.norm([0.3, 0.5, -0.8]), 1.0)
+    dtheta = np.radians([0.5, -0.3, 0.2])
+    q_body = q_mul(q_ref, q_from_rotvec(dtheta))
+    u = pd_torque(q_ref, q_body, np.zeros(3), np.zeros(3), KP, KD)
+    assert np.allclose(u, -KP * dtheta, rtol=1e-4, atol=0)
+
+
+def test_pd_is_sign_invariant_and_acts_on_rate_relative_to_the_reference():
+    """q and −q are the same attitude; a body aligned with and co-rotating with the
+    reference frame gets zero torque (derivative on ω − ω_ref, DESIGN §5)."""
+    q_ref = q_from_axis_angle(np.array([0.0, 0.0, 1.0]), 0.4)
+    q_body = q_mul(q_ref, q_from_rotvec(np.radians([10.0, -20.0, 5.0])))
+    w_body = np.radians([0.1, 0.2, -0.05])
+    w_ref_eci = np.radians([0.0, -0.06, 0.0])
+    u1 = pd_torque(q_ref, q_body, w_body, w_ref_eci, KP, KD)
+    u2 = pd_torque(-q_ref, -q_body, w_body, w_ref_eci, KP, KD)
+    assert np.allclose(u1, u2, rtol=1e-14, atol=0)
+    w_ref_body = q_rotate(np.array([q_ref[0], *-q_ref[1:]]), w_ref_eci)
+    assert np.allclose(pd_torque(q_ref, q_ref, w_ref_body, w_ref_eci, KP, KD), 0.0, atol=1e-20)

@@ -1,0 +1,28 @@
+"""The coarse ADCS flown in closed loop: the shipped detumble scenarios meet ADC-2 (paper
+section V.B.1; the requirement's own numbers are the expected values: |w| < 0.5 deg/s from
+3 h to the end). Each flies 4 h of simulated time (~30-40 s wall); all are marked slow."""
+
+from pathlib import Path
+
+import pytest
+
+from bench.scenario.loader import load_scenario
+from bench.sim.loop import Simulation
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+DETUMBLE = ["coarse_detumble_v1", "coarse_detumble_y_v1", "coarse_detumble_z_v1",
+            "coarse_detumble_xyz_v1", "coarse_detumble_stress_v1"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DETUMBLE)
+def test_detumble_meets_adc2(name):
+    path = SCENARIOS / f"{name}.toml"
+    result = Simulation(load_scenario(path), str(path)).run()
+    verdicts = {c.metric: c for c in result.checks}
+    assert verdicts["max_rate_norm"].status == "passed", verdicts["max_rate_norm"]
+    assert verdicts["detumble_time"].status == "passed", verdicts["detumble_time"]
+    assert result.status == "passed"
+    # the flight software really went through DETUMBLE and on to COARSE_POINT
+    changes = [message for _, name, message in result.events if name == "mode"]
+    assert "DETUMBLE -> COARSE_POINT" in changes, changes

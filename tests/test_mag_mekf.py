@@ -1,0 +1,483 @@
+"""Magnetometer MEKF (bench/fsw/estimation/mag_mekf.py): Jacobians, convergence, consistency.
+
+References nobody here wrote:
+- finite differences of the nonlinear measurement and of the RK4 rigid-body propagation
+  (the Jacobians H and F, paper Eqs 59, 60, 65 as corrected in DESIGN §5);
+- scipy DOP853 on Euler's equations and the quaternion kinematics for the truth;
+- a tilted-dipole field B = μ0/4π (3 (m·r̂) r̂ − m)/r³ (Wertz 1978, App. H; m = 8e22 A m²,
+  11° from the spin axis, turning with the Earth) computed here, not by the bench;
+- chi-square bounds (Bar-Shalom, Li & Kirubarajan 2001, §5.4) for NEES / NIS.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+from scipy.stats import chi2
+
+from bench.astro.quaternion import (
+    error_angles_321,
+    q_conj,
+    q_from_axis_angle,
+    q_from_euler321,
+    q_from_rotvec,
+    q_mul,
+    q_normalize,
+    q_rotate,
+    q_to_R,
+    q_to_rotvec,
+)
+from bench.fsw.estimation.mag_mekf import (
+    MagMekf,
+    MagMekfConfig,
+    attitude_error_vector,
+    discretize,
+    error_dynamics_matrix,
+    expm_taylor,
+    measurement_jacobian,
+    nees,
+    predicted_field_body,
+    propagate_rigid_body,
+    rate_from_two_field_samples,
+    reset_jacobian,
+    skew,
+)
+
+# --- the truth world of these tests (independent of bench.environment / bench.sim) ---------
+MU_EARTH = 3.986004418e14  # m^3/s^2, WGS-84
+R_EARTH = 6378137.0  # m
+W_EARTH = 7.2921e-5  # rad/s
+ALT = 500e3
+A_ORBIT = R_EARTH + ALT
+N_ORBIT = math.sqrt(MU_EARTH / A_ORBIT**3)  # rad/s
+T_ORBIT = 2.0 * math.pi / N_ORBIT  # 5677 s = 94.6 min
+INC, RAAN = math.radians(97.4), math.radians(30.0)
+DIPOLE_AM2, DIPOLE_TILT, DIPOLE_LON0 = 8e22, math.radians(11.0), math.radians(-72.0)
+INERTIA = np.diag([3.78, 3.80, 1.21])  # paper Table XVII
+DT_SAMPLE = 10.0
+W0_TUMBLE = np.radians([0.05, -0.04, 0.06])  # |ω| = 0.088 deg/s, a slow post-detumble tumble
+Q0_TRUE = q_normalize(np.array([0.3, -0.5, 0.2, 0.7]))
+
+
+def r_eci_m(t):
+    """Circular orbit, 500 km, inclination 97.4°, RAAN 30°, argument of latitude n t."""
+    u = N_ORBIT * t
+    p = np.array([math.cos(RAAN), math.sin(RAAN), 0.0])
+    q = np.array([-math.sin(RAAN) * math.cos(INC), math.cos(RAAN) * math.cos(INC), math.sin(INC)])
+    return A_ORBIT * (math.cos(u) * p + math.sin(u) * q)
+
+
+def b_eci_T(t):
+    """Tilted dipole (moment towards geographic south, like the Earth's), rotating with Earth."""
+    lon = DIPOLE_LON0 + W_EARTH * t
+    m = -DIPOLE_AM2 * np.array([math.sin(DIPOLE_TILT) * math.cos(lon),
+                                math.sin(DIPOLE_TILT) * math.sin(lon), math.cos(DIPOLE_TILT)])
+    r = r_eci_m(t)
+    rn = float(np.linalg.norm(r))
+    rh = r / rn
+    return 1e-7 * (3.0 * (m @ rh) * rh - m) / rn**3
+
+
+def _rhs(t, x, alpha):
+    q, w = x[:4], x[4:]
+    qdot = 0.5 * q_mul(q, np.concatenate(([0.0], w)))
+    wdot = np.linalg.solve(INERTIA, -np.cross(w, INERTIA @ w)) + alpha
+    return np.concatenate((qdot, wdot))
+
+
+def truth_torque_free(duration_s, q0=Q0_TRUE, w0=W0_TUMBLE):
+    """Samples every 10 s of a torque-free tumble, DOP853 (rtol 1e-11)."""
+    ts = np.arange(0.0, duration_s + 1e-9, DT_SAMPLE)
+    sol = solve_ivp(_rhs, (0.0, ts[-1]), np.concatenate((q0, w0)), method="DOP853",
+                    rtol=1e-11, atol=1e-13, t_eval=ts, args=(np.zeros(3),))
+    xs = sol.y.T.copy()
+    xs[:, :4] /= np.linalg.norm(xs[:, :4], axis=1)[:, None]
+    return ts, xs
+
+
+def truth_random_torque(duration_s, rate_noise, seed, q0=Q0_TRUE, w0=W0_TUMBLE):
+    """Tumble driven by a random angular acceleration held over each 10 s sample interval,
+    variance rate_noise² / 10 s per axis: the rate random walk the filter's Q describes
+    (same rate increment variance q Δt; attitude increment variance q Δt³/4 vs the model's
+    q Δt³/3). DOP853 on each interval."""
+    rng = np.random.default_rng(seed)
+    ts = np.arange(0.0, duration_s + 1e-9, DT_SAMPLE)
+    xs = np.empty((len(ts), 7))
+    xs[0] = np.concatenate((q0, w0))
+    for k in range(len(ts) - 1):
+        alpha = rng.normal(0.0, rate_noise / math.sqrt(DT_SAMPLE), 3)
+        sol = solve_ivp(_rhs, (ts[k], ts[k + 1]), xs[k], method="DOP853", rtol=1e-10,
+                        atol=1e-12, args=(alpha,))
+        xs[k + 1] = sol.y[:, -1]
+        xs[k + 1, :4] /= np.linalg.norm(xs[k + 1, :4])
+    return ts, xs
+
+
+def run_filter(config, ts, xs, q_init, w_init, sigma_T=0.0, seed=0):
+    """Feed the filter one magnetometer sample every 10 s; return per-sample diagnostics."""
+    rng = np.random.default_rng(seed)
+    f = MagMekf(config, INERTIA)
+    f.initialize(q_init, w_init, ts[0])
+    err_deg, nees_k, nis_k, resets = [], [], [], []
+    for k, t in enumerate(ts):
+        f.propagate(t)
+        b_model = b_eci_T(t)  # the onboard model = the truth field here
+        b_meas = q_rotate(q_conj(xs[k, :4]), b_model)
+        if sigma_T > 0.0:
+            b_meas = b_meas + rng.normal(0.0, sigma_T, 3)
+        f.update_mag(t, b_meas, b_model)
+        err_deg.append(np.degrees(error_angles_321(f.state.q_eci_body, xs[k, :4])))
+        nees_k.append(nees(f.state, xs[k, :4], xs[k, 4:]))
+        nis_k.append(f.state.nis)
+        resets.append(f.state.n_covariance_resets)
+    return np.array(err_deg), np.array(nees_k), np.array(nis_k), np.array(resets)
+
+
+def random_unit(rng):
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+# --- (a) measurement Jacobian ----------------------------------------------------------------
+
+@pytest.mark.parametrize("seed", range(5))
+def test_measurement_jacobian_matches_finite_differences_through_the_reset(seed):
+    """H = [[b̂×], 0] on δθ, and +2[b̂×] on the vector part of δq (DESIGN §5), where the
+    measurement is b(δθ) = R(q̂ ⊗ δq(δθ))ᵀ b_eci: the multiplicative reset the filter uses.
+    Central differences, step 1e-6 rad; truncation ~1e-12 relative."""
+    rng = np.random.default_rng(seed)
+    q_hat = q_normalize(rng.normal(size=4))
+    b_eci = 3e-5 * random_unit(rng)
+    b_hat = predicted_field_body(q_hat, b_eci)
+    assert np.allclose(b_hat, q_to_R(q_hat).T @ b_eci, rtol=0, atol=1e-18)
+    H = measurement_jacobian(b_hat)
+    assert np.all(H[:, 3:] == 0.0)
+
+    def h_theta(dtheta):
+        return predicted_field_body(q_mul(q_hat, q_from_rotvec(dtheta)), b_eci)
+
+    def h_dqv(v):  # Eq. 58 as corrected: δq4 = sqrt(1 − |δq_v|²)
+        return predicted_field_body(
+            q_mul(q_hat, np.concatenate(([math.sqrt(1.0 - v @ v)], v))), b_eci)
+
+    eps = 1e-6
+    H_fd = np.column_stack([(h_theta(eps * e) - h_theta(-eps * e)) / (2 * eps) for e in np.eye(3)])
+    H_dqv = np.column_stack([(h_dqv(eps * e) - h_dqv(-eps * e)) / (2 * eps) for e in np.eye(3)])
+    scale = np.linalg.norm(b_eci)
+    assert np.max(np.abs(H_fd - H[:, :3])) < 1e-8 * scale
+    assert np.max(np.abs(H_dqv - 2.0 * skew(b_hat))) < 1e-8 * scale
+    # the wrong sign (−[b̂×]) or the paper's printed symmetric Eq. 65 would be off by O(|b|)
+    assert np.max(np.abs(H_fd + H[:, :3])) > 0.5 * scale
+
+    # unit-vector measurement (normalize_field): the Jacobian of b/|b| is [u×], u = b̂/|b̂|
+    u = b_hat / np.linalg.norm(b_hat)
+
+    def h_unit(dtheta):
+        b = h_theta(dtheta)
+        return b / np.linalg.norm(b)
+
+    U_fd = np.column_stack([(h_unit(eps * e) - h_unit(-eps * e)) / (2 * eps) for e in np.eye(3)])
+    assert np.max(np.abs(U_fd - measurement_jacobian(u)[:, :3])) < 1e-8
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+def test_one_update_removes_a_small_attitude_error_across_the_field(normalize):
+    """End to end through update_mag: a 0.1° error perpendicular to the field is removed
+    by a noise-free update with a large prior (a sign error in H would double it)."""
+    rng = np.random.default_rng(3)
+    q_hat = q_normalize(rng.normal(size=4))
+    b_eci = np.array([1.5e-5, -2.0e-5, 2.5e-5])
+    b_hat = predicted_field_body(q_hat, b_eci)
+    dtheta_true = np.radians(0.1) * np.cross(b_hat, random_unit(rng))
+    dtheta_true *= np.radians(0.1) / np.linalg.norm(dtheta_true)
+    q_true = q_mul(q_hat, q_from_rotvec(dtheta_true))
+    f = MagMekf(MagMekfConfig(normalize_field=normalize, linearization_noise=False), INERTIA)
+    f.initialize(q_hat, np.zeros(3), 0.0, P=np.diag([0.1**2] * 3 + [1e-8] * 3))
+    nu = f.update_mag(0.0, predicted_field_body(q_true, b_eci), b_eci)
+    assert np.linalg.norm(nu) > 0.0
+    residual = attitude_error_vector(f.state.q_eci_body, q_true)
+    assert np.linalg.norm(residual) < 0.01 * np.linalg.norm(dtheta_true)
+
+
+def test_reset_jacobian_matches_the_quaternion_composition():
+    """After q̂⁺ = q̂ ⊗ δq(a) the error log(δq(a)⁻¹ ⊗ δq(b)) is (I − ½[a×])(b − a) to second
+    order (BCH); the bare b − a leaves the ½ a × b term."""
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        a = 0.02 * random_unit(rng)
+        b = a + 0.02 * random_unit(rng)
+        exact = q_to_rotvec(q_mul(q_conj(q_from_rotvec(a)), q_from_rotvec(b)))
+        with_g = reset_jacobian(a)[:3, :3] @ (b - a)
+        assert np.linalg.norm(exact - with_g) < 2e-6
+        assert np.linalg.norm(exact - (b - a)) > 10.0 * np.linalg.norm(exact - with_g)
+
+
+# --- (b) error dynamics ----------------------------------------------------------------------
+
+INERTIA_FULL = np.array([[3.78, 0.02, -0.01], [0.02, 3.80, 0.03], [-0.01, 0.03, 1.21]])
+W_TEST = np.array([0.05, -0.03, 0.04])  # rad/s, large enough for the coupling terms to show
+H_WHEELS = np.array([0.02, -0.01, 0.03])  # N m s
+TAU = np.array([1e-4, 0.0, -2e-4])  # N m
+
+
+def numerical_transition(q0, w0, dt, inertia, h, tau, eps=1e-6):
+    """Φ by central differences of the nonlinear RK4 propagation of [q, ω], with the error
+    state defined as the filter does: q = q̂ ⊗ δq(δθ), ω = ω̂ + δω."""
+    q_nom, w_nom = propagate_rigid_body(q0, w0, dt, inertia, tau, h, max_substep_s=0.01)
+
+    def error_after(dx):
+        q, w = propagate_rigid_body(q_mul(q0, q_from_rotvec(dx[:3])), w0 + dx[3:], dt,
+                                    inertia, tau, h, max_substep_s=0.01)
+        return np.concatenate((attitude_error_vector(q_nom, q), w - w_nom))
+
+    cols = [(error_after(eps * e) - error_after(-eps * e)) / (2 * eps) for e in np.eye(6)]
+    return np.column_stack(cols)
+
+
+def test_error_dynamics_matrix_matches_finite_differences_of_the_propagation():
+    """expm(F dt) over a short step equals Φ from finite differences of the propagated
+    state (gyrostat, full inertia tensor, wheel momentum and torque on). With F at the
+    step's mean rate the remainder is the third-order (Magnus) term of F's own variation:
+    ~1.6e-4 dt³ here, while a wrong entry of F would show up as O(|δF| dt) ~ 1e-3."""
+    q0 = q_normalize(np.array([0.9, 0.1, -0.3, 0.2]))
+    mismatch = []
+    for dt in (0.2, 0.1):
+        phi_fd = numerical_transition(q0, W_TEST, dt, INERTIA_FULL, H_WHEELS, TAU)
+        _, w_end = propagate_rigid_body(q0, W_TEST, dt, INERTIA_FULL, TAU, H_WHEELS)
+        F = error_dynamics_matrix(0.5 * (W_TEST + w_end), INERTIA_FULL, H_WHEELS)
+        mismatch.append(np.max(np.abs(expm(F * dt) - phi_fd)))
+    assert mismatch[1] < 3e-7
+    assert 6.0 < mismatch[0] / mismatch[1] < 10.0  # third order in dt
+    # and as a derivative: (Φ − I)/dt → F (first order in dt)
+    dt_small = 1e-3
+    phi_small = numerical_transition(q0, W_TEST, dt_small, INERTIA_FULL, H_WHEELS, TAU)
+    F0 = error_dynamics_matrix(W_TEST, INERTIA_FULL, H_WHEELS)
+    assert np.max(np.abs((phi_small - np.eye(6)) / dt_small - F0)) < 1e-3 * np.max(np.abs(F0))
+
+
+def test_error_dynamics_entries_are_eq_60_corrected():
+    """Diagonal J, no wheels: the rate block is Euler's equations linearised; the (4,6)
+    entry divides by J1 (printed J2) and the attitude block is −[ω×] and I (DESIGN §5)."""
+    J1, J2, J3 = 3.78, 3.80, 1.21
+    w1, w2, w3 = W_TEST
+    F = error_dynamics_matrix(W_TEST, np.diag([J1, J2, J3]))
+    assert np.allclose(F[:3, :3], -skew(W_TEST), rtol=0, atol=1e-15)
+    assert np.array_equal(F[:3, 3:], np.eye(3))
+    assert np.array_equal(F[3:, :3], np.zeros((3, 3)))
+    expected = np.array([[0.0, (J2 - J3) / J1 * w3, (J2 - J3) / J1 * w2],
+                         [(J3 - J1) / J2 * w3, 0.0, (J3 - J1) / J2 * w1],
+                         [(J1 - J2) / J3 * w2, (J1 - J2) / J3 * w1, 0.0]])
+    assert np.allclose(F[3:, 3:], expected, rtol=0, atol=1e-15)
+
+
+def test_filter_covariance_propagation_matches_the_finite_difference_transition():
+    """MagMekf.propagate over 5 s in 1 s sub-steps, no process noise: P1 = Φ P0 Φᵀ with Φ
+    from finite differences of the propagation, and the estimate itself is the RK4 state."""
+    q0 = q_normalize(np.array([0.9, 0.1, -0.3, 0.2]))
+    P0 = np.diag([1e-4, 2e-4, 3e-4, 1e-6, 2e-6, 3e-6])
+    f = MagMekf(MagMekfConfig(rate_noise_radps2_rtHz=0.0, attitude_noise_rad_rts=0.0),
+                INERTIA_FULL)
+    f.initialize(q0, W_TEST, 0.0, P=P0)
+    f.propagate(5.0, torque_body_Nm=TAU, h_wheels_body_Nms=H_WHEELS)
+    phi_fd = numerical_transition(q0, W_TEST, 5.0, INERTIA_FULL, H_WHEELS, TAU)
+    P_fd = phi_fd @ P0 @ phi_fd.T
+    assert np.max(np.abs(f.state.P - P_fd)) < 1e-4 * np.max(np.abs(P_fd))
+    q_ref, w_ref = propagate_rigid_body(q0, W_TEST, 5.0, INERTIA_FULL, TAU, H_WHEELS, 0.01)
+    # RK4 with 1 s against 0.01 s sub-steps
+    assert np.linalg.norm(attitude_error_vector(f.state.q_eci_body, q_ref)) < 1e-7
+    assert np.linalg.norm(f.state.w_body_radps - w_ref) < 1e-9
+
+
+def test_taylor_exponential_matches_scipy_expm():
+    """`expm_taylor` against scipy's Padé expm (Al-Mohy & Higham 2009) on Van Loan blocks
+    of the filter at tumbling rates (10 deg/s) and sub-steps up to 10 s, and on a random
+    matrix of 1-norm ~8 that needs several squarings."""
+    rng = np.random.default_rng(3)
+    cases = []
+    for dt in (0.1, 1.0, 10.0):
+        F = error_dynamics_matrix(np.radians([10.0, -7.0, 4.0]), INERTIA_FULL, H_WHEELS)
+        n = 6
+        M = np.zeros((12, 12))
+        M[:n, :n], M[:n, n:], M[n:, n:] = -F, np.diag([1e-12] * 3 + [1e-10] * 3), F.T
+        cases.append(M * dt)
+    cases.append(rng.normal(size=(6, 6)) * 1.5)
+    for A in cases:
+        ref = expm(A)
+        assert np.max(np.abs(expm_taylor(A) - ref)) < 1e-11 * max(1.0, np.max(np.abs(ref)))
+
+
+def test_van_loan_noise_matches_the_closed_form_double_integrator():
+    """ω = 0, h = 0: F = [[0, I], [0, 0]] and Qd has the closed form of a double integrator
+    (Bar-Shalom et al. 2001, Eq. 6.2.3-7, plus the attitude white noise)."""
+    qa, qw, dt = 1e-12, 1e-10, 7.0
+    F = error_dynamics_matrix(np.zeros(3), INERTIA)
+    Phi, Qd = discretize(F, np.diag([qa] * 3 + [qw] * 3), dt)
+    I3 = np.eye(3)
+    expected = np.block([[(qa * dt + qw * dt**3 / 3) * I3, qw * dt**2 / 2 * I3],
+                         [qw * dt**2 / 2 * I3, qw * dt * I3]])
+    assert np.allclose(Phi, np.block([[I3, dt * I3], [0 * I3, I3]]), rtol=0, atol=1e-14)
+    assert np.allclose(Qd, expected, rtol=1e-10, atol=0)
+
+
+# --- (c) convergence on noise-free data ------------------------------------------------------
+
+@pytest.mark.parametrize("axis", [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.3, -0.8, 0.5]])
+def test_converges_from_90_deg_and_zero_rate_within_one_orbit(axis):
+    """Noise-free magnetometer, onboard field = truth field, slow torque-free tumble
+    (0.088 deg/s) in a 500 km orbit; start 90° off about `axis` with ω̂ = 0 and the default
+    (lost-in-space) P0. Per-axis 3-2-1 errors ≤ 5° from one orbit (94.6 min) on."""
+    ts, xs = truth_torque_free(1.05 * T_ORBIT)
+    q_init = q_mul(Q0_TRUE, q_from_axis_angle(np.array(axis), math.pi / 2))
+    assert abs(math.degrees(np.linalg.norm(attitude_error_vector(q_init, Q0_TRUE))) - 90) < 1e-9
+    err, _, _, _ = run_filter(MagMekfConfig(), ts, xs, q_init, np.zeros(3))
+    worst = np.abs(err).max(axis=1)
+    after = ts >= T_ORBIT
+    above = np.nonzero(worst > 5.0)[0]
+    converged_min = ts[above[-1] + 1] / 60.0 if len(above) else 0.0
+    print(f"90° about {axis}: within 5° per axis from {converged_min:.1f} min on; "
+          f"max after one orbit {worst[after].max():.3f}°")
+    assert worst[after].max() <= 5.0
+
+
+# --- (d) consistency with noise --------------------------------------------------------------
+
+SIGMA_MAG = 100e-9
+
+
+@pytest.fixture(scope="module")
+def noisy_truth():
+    """Three orbits with the unmodelled random acceleration the default Q describes."""
+    return truth_random_torque(3.0 * T_ORBIT, MagMekfConfig().rate_noise_radps2_rtHz, seed=1)
+
+
+def _consistency_run(truth, normalize):
+    ts, xs = truth
+    q_init = q_mul(Q0_TRUE, q_from_euler321(math.radians(30), math.radians(-20),
+                                            math.radians(40)))
+    cfg = MagMekfConfig(mag_noise_T=SIGMA_MAG, normalize_field=normalize)
+    err, nees_k, nis_k, resets = run_filter(cfg, ts, xs, q_init, np.zeros(3),
+                                            sigma_T=SIGMA_MAG, seed=101)
+    window = ts >= T_ORBIT  # second and third orbit
+    return err[window], nees_k[window], nis_k[window], resets
+
+
+def test_filter_is_consistent_with_noise_nees_and_nis(noisy_truth):
+    """100 nT white noise, default tuning, truth driven by the process noise the filter
+    assumes, 30/−20/40° initial error, ω̂ = 0. Over orbits 2 and 3 (N = 1136 samples):
+
+    - NIS: innovations of a consistent filter are white, so the time average of N samples
+      of a χ²₃ variable must lie in the two-sided 95 % band χ²₃ₙ(0.025, 0.975)/N
+      (Bar-Shalom et al. §5.4.2), here [2.86, 3.14];
+    - NEES: successive errors are correlated over the filter's memory (~minutes), so the
+      χ²₆ₙ band for independent samples ([5.80, 6.20]) is too narrow; the test asks for a
+      time-averaged NEES in [4, 8] around the 6 expected for 6 degrees of freedom.
+    """
+    err, nees_k, nis_k, resets = _consistency_run(noisy_truth, normalize=False)
+    n = len(nis_k)
+    lo, hi = chi2.ppf([0.025, 0.975], 3 * n) / n
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    print(f"N={n}: mean NEES {nees_k.mean():.2f}, mean NIS {nis_k.mean():.3f} "
+          f"(band [{lo:.3f}, {hi:.3f}]); RMS error per axis {np.round(rms, 2)} deg, "
+          f"max {np.round(np.abs(err).max(axis=0), 1)} deg")
+    assert lo <= nis_k.mean() <= hi
+    assert 4.0 <= nees_k.mean() <= 8.0
+    assert resets[-1] == resets[len(resets) - n]  # the divergence guard never fired
+    assert np.abs(err).max() < 20.0  # ADC-3.2: 20 deg per axis
+
+
+def test_normalized_field_measurement_has_two_effective_dof(noisy_truth):
+    """The unit-vector measurement: the along-field innovation is second order, so the NIS
+    averages to ~2 (2-dof 95 % band), and the NEES is the same as with the full vector."""
+    _, nees_k, nis_k, _ = _consistency_run(noisy_truth, normalize=True)
+    n = len(nis_k)
+    lo, hi = chi2.ppf([0.025, 0.975], 2 * n) / n
+    print(f"normalized: mean NEES {nees_k.mean():.2f}, mean NIS {nis_k.mean():.3f}")
+    assert lo <= nis_k.mean() <= hi
+    assert 4.0 <= nees_k.mean() <= 8.0
+
+
+# --- (e) rate initialisation (Eq. 68 corrected) ----------------------------------------------
+
+def _perp(w, b):
+    bh = b / np.linalg.norm(b)
+    return w - (w @ bh) * bh
+
+
+def test_rate_from_two_samples_in_a_pure_rotation_with_a_constant_field():
+    """Constant inertial field, constant body rate: ω⊥ to 1e-3 relative at dt = 10 s and
+    second-order convergence in dt; the paper's printed sign returns −ω⊥."""
+    w = np.radians([0.08, -0.05, 0.06])  # rad/s
+    b_eci = np.array([1.2e-5, -2.5e-5, 3.1e-5])
+    q0 = q_normalize(np.array([0.5, 0.1, -0.7, 0.3]))
+
+    def b_body(t):  # ω constant in body axes: q(t) = q0 ⊗ exp(ω t)
+        return predicted_field_body(q_mul(q0, q_from_rotvec(w * t)), b_eci)
+
+    errors = []
+    for dt in (10.0, 200.0, 100.0):
+        b1, b2 = b_body(0.0), b_body(dt)
+        expected = _perp(w, 0.5 * (b1 + b2))
+        got = rate_from_two_field_samples(b1, b2, dt)
+        errors.append(np.linalg.norm(got - expected) / np.linalg.norm(expected))
+        assert abs(got @ (b1 + b2)) < 1e-12 * np.linalg.norm(got) * np.linalg.norm(b1 + b2)
+    print(f"relative error at dt = 10, 200, 100 s: {errors}")
+    assert errors[0] < 1e-3
+    assert 3.5 < errors[1] / errors[2] < 4.5  # second order
+    b1, b2 = b_body(0.0), b_body(10.0)
+    printed = np.cross(b1, (b2 - b1) / 10.0) / (b1 @ b1)  # Eq. 68 as printed (B2 − B1)
+    # first order (forward difference at B1): −ω⊥ to 1e-2, not +ω⊥
+    assert np.linalg.norm(printed + _perp(w, b1)) < 1e-2 * np.linalg.norm(_perp(w, b1))
+
+
+def test_rate_from_two_samples_needs_the_model_field_rate_along_the_orbit():
+    """The field along the orbit turns at ~2n: without subtracting the model's rate of
+    change the rate is biased by that much; with it, ω⊥ is recovered to 1e-3."""
+    w = np.radians([0.03, 0.05, -0.04])  # rad/s, post-detumble
+    q0 = q_normalize(np.array([0.2, 0.4, -0.1, 0.9]))
+
+    def q_at(t):
+        return q_mul(q0, q_from_rotvec(w * t))
+
+    dt = 10.0
+    biases = []
+    for t1 in np.linspace(0.0, T_ORBIT, 7)[:-1]:
+        t2, tm = t1 + dt, t1 + 0.5 * dt
+        b1 = predicted_field_body(q_at(t1), b_eci_T(t1))
+        b2 = predicted_field_body(q_at(t2), b_eci_T(t2))
+        # what the caller passes: R(q̂)ᵀ (b_eci(t2) − b_eci(t1)) / dt at the mid time
+        bdot_model = predicted_field_body(q_at(tm), (b_eci_T(t2) - b_eci_T(t1)) / dt)
+        expected = _perp(w, 0.5 * (b1 + b2))
+        got = rate_from_two_field_samples(b1, b2, dt, bdot_model)
+        assert np.linalg.norm(got - expected) < 1e-3 * np.linalg.norm(expected)
+        biased = rate_from_two_field_samples(b1, b2, dt)
+        bias = np.linalg.norm(biased - expected)
+        # the bias is the field direction's own inertial rotation rate |b̂ × ḃ|/|b|
+        bm = b_eci_T(tm)
+        turn = np.linalg.norm(np.cross(bm, (b_eci_T(t2) - b_eci_T(t1)) / dt)) / (bm @ bm)
+        assert bias == pytest.approx(turn, rel=0.02)
+        biases.append(bias)
+    mean_bias_dps = math.degrees(float(np.mean(biases)))
+    print(f"bias without the model-rate term: mean {mean_bias_dps:.3f} deg/s "
+          f"(2n = {math.degrees(2 * N_ORBIT):.3f} deg/s), |ω⊥| ~ "
+          f"{math.degrees(np.linalg.norm(w)):.3f} deg/s")
+    assert 1.0 * N_ORBIT < np.mean(biases) < 3.0 * N_ORBIT
+
+
+# --- interface ---------------------------------------------------------------------------------
+
+def test_config_and_call_order_are_checked():
+    with pytest.raises(ValueError, match="mag_noise_T"):
+        MagMekfConfig(mag_noise_T=0.0)
+    with pytest.raises(ValueError, match="rate_noise_radps2_rtHz"):
+        MagMekfConfig(rate_noise_radps2_rtHz=-1.0)
+    f = MagMekf(MagMekfConfig(), INERTIA)
+    with pytest.raises(RuntimeError, match="initialize"):
+        f.propagate(1.0)
+    f.initialize(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), 0.0)
+    with pytest.raises(ValueError, match="propagate"):
+        f.update_mag(10.0, np.array([2e-5, 0.0, 0.0]), np.array([2e-5, 0.0, 0.0]))
+    f.propagate(10.0)
+    with pytest.raises(ValueError, match="backwards"):
+        f.propagate(5.0)
