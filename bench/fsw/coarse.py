@@ -36,7 +36,7 @@ from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
 from bench.astro.quaternion import R_to_q, q_conj, q_rotate
 from bench.astro.time import Epoch
-from bench.fsw.control.bdot import bdot_dipole, bdot_gain
+from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.control.rods import dipole_for_torque
@@ -70,6 +70,8 @@ class Config:
     onboard_field_model: str = "WMM2020"
     onboard_field_degree: int = 8
     onboard_frame: str = "gmst"
+    residual_dipole_sigma_Am2: float = 1.0  # filter P0 of the residual dipole; 0: not estimated
+    cancel_residual_dipole: bool = True  # subtract the estimated dipole from the command
 
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
@@ -115,7 +117,9 @@ class CoarseAdcs:
         self.field = OnboardField(OnboardFieldConfig(c.onboard_field_model,
                                                      c.onboard_field_degree,
                                                      c.onboard_frame), epoch)
-        self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9), J)
+        self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9,
+                                          residual_dipole_sigma_Am2=c.residual_dipole_sigma_Am2),
+                            J)
         self.modes = _ModeState(c.initial_mode)
         self.prev: _Clean | None = None
         self.last: _Clean | None = None
@@ -179,7 +183,7 @@ class CoarseAdcs:
             self._filter(m)
         self._update_mode(t, rate_perp)
         if self.mekf.state is not None:  # to the start of this cycle
-            self.mekf.propagate(t, self.torque_est)
+            self._propagate(t)
         return self._control(t)
 
     def _filter(self, m) -> None:
@@ -195,8 +199,16 @@ class CoarseAdcs:
             w0 = rate_from_two_field_samples(self.prev.b_body_T, self.last.b_body_T,
                                              self.last.t_s - self.prev.t_s)
             self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
-        self.mekf.propagate(m.t_s, self.torque_est)
+        self._propagate(m.t_s, r, b_model)
         self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
+
+    def _propagate(self, t: float, r=None, b_model=None) -> None:
+        """Filter to t with the known torques: the rods' (commanded, duty-averaged), gravity
+        gradient at the onboard position and the estimated residual dipole's m × b."""
+        if r is None:
+            r, _ = self.nav.state_at(t)
+            b_model = self.field.b_eci_T(t, r)
+        self.mekf.propagate(t, self.torque_est, r_eci_m=r, b_eci_T=b_model)
 
     def _control(self, t: float) -> Commands:
         c = self.c
@@ -212,19 +224,27 @@ class CoarseAdcs:
             ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
                               self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
-            dipole = dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method)
+            m_ff = np.zeros(3)
+            if c.cancel_residual_dipole and c.residual_dipole_sigma_Am2 > 0:
+                # the rods act for `duty` of the cycle, the residual dipole all of it
+                m_ff = -st.m_res_body_Am2 / self._duty()
+            dipole = saturate_per_axis(
+                dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method) + m_ff,
+                c.m_max_Am2)
         elif self.prev is not None and self.k_bdot is not None:
             dt = self.last.t_s - self.prev.t_s
             if dt > 0:
                 dipole = bdot_dipole(self.prev.b_body_T, self.last.b_body_T, dt, self.k_bdot,
                                      c.m_max_Am2)
         b_now = self.last.b_body_T if self.last is not None else np.zeros(3)
-        duty = c.actuation_s / self.T if c.time_sharing else 1.0
-        self.torque_est = np.cross(dipole, b_now) * duty
+        self.torque_est = np.cross(dipole, b_now) * self._duty()
         return Commands(dipole_body_Am2=dipole, wheel_torque_Nm=np.zeros(3),
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),
                         ideal_torque_body_Nm=ideal)
+
+    def _duty(self) -> float:
+        return self.c.actuation_s / self.T if self.c.time_sharing else 1.0
 
     def _estimate(self, t: float) -> Estimate | None:
         st = self.mekf.state
@@ -236,5 +256,5 @@ class CoarseAdcs:
             r, v = self.nav.state_at(t)
             r_ecef, v_ecef = self.nav.to_ecef(t, r, v)
         return Estimate(q_eci_body=st.q_eci_body.copy(), w_body_radps=st.w_body_radps.copy(),
-                        sigma_att_rad=sd[:3], sigma_w_radps=sd[3:], nis=st.nis,
+                        sigma_att_rad=sd[:3], sigma_w_radps=sd[3:6], nis=st.nis,
                         r_ecef_m=r_ecef, v_ecef_mps=v_ecef)

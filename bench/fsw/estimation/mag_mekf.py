@@ -42,7 +42,13 @@ Additions the paper does not have, each needed for a 90° lost-in-space start (t
 numbers in docs/estimation.md): the covariance reset Jacobian (`reset_jacobian`); the
 measurement's second-order term as extra noise while P is large (`linearization_noise`);
 a covariance reset to P0 when the recent NIS says the filter has locked onto a wrong
-attitude (``MagMekfConfig.reset_nis_mean``).
+attitude (``MagMekfConfig.reset_nis_mean``). And two for the loop, where the unmodelled
+torques dominate the error: the attitude-dependent torques the flight software can model
+(gravity gradient from the onboard position, the residual-dipole torque m × b from the model
+field) inside the propagation and its Jacobian, and optionally the spacecraft's residual
+dipole as three more states (``MagMekfConfig.residual_dipole_sigma_Am2`` > 0; Inamori et
+al., "Magnetic dipole moment estimation and compensation for an accurate attitude control
+in nano-satellite missions", Acta Astronautica 68, 2011).
 
 Units are SI (T, rad, rad/s, N m, N m s, s). This module is flight software: it imports
 only numpy and bench.astro, and never sees truth (the `nees` helper takes truth as
@@ -54,6 +60,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate, q_to_rotvec
 
 # Default rate process noise. Unmodelled torque: the paper's Table IX worst case is the
@@ -100,6 +107,9 @@ class MagMekfConfig:
         a mean of 10 over 6 samples (χ²₁₈ > 60, probability 2e-6 for a consistent filter),
         only acts on a filter that has locked onto a wrong attitude. ``math.inf`` disables it.
     max_substep_s: longest integration / covariance sub-step of `MagMekf.propagate`, s.
+    residual_dipole_sigma_Am2: P0 sigma of the spacecraft's residual dipole, body axes; > 0
+        adds it as states 7-9 (constant plus a random walk of spectral density
+        ``residual_dipole_noise_Am2_rts``², A m²/√s). 0 (default): not estimated.
     """
 
     mag_noise_T: float = 100e-9
@@ -112,6 +122,8 @@ class MagMekfConfig:
     reset_nis_mean: float = 10.0
     reset_window: int = 6
     max_substep_s: float = 1.0
+    residual_dipole_sigma_Am2: float = 0.0
+    residual_dipole_noise_Am2_rts: float = 1e-4
 
     def __post_init__(self):
         for name in ("mag_noise_T", "initial_attitude_sigma_rad", "initial_rate_sigma_radps",
@@ -119,7 +131,8 @@ class MagMekfConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value > 0")
-        for name in ("rate_noise_radps2_rtHz", "attitude_noise_rad_rts"):
+        for name in ("rate_noise_radps2_rtHz", "attitude_noise_rad_rts",
+                     "residual_dipole_sigma_Am2", "residual_dipole_noise_Am2_rts"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value >= 0")
@@ -130,6 +143,11 @@ class MagMekfConfig:
             raise ValueError(f"MagMekfConfig.reset_window = {self.reset_window!r}: "
                              "expected an integer >= 1")
 
+    @property
+    def n_state(self) -> int:
+        """6 ([δθ, δω]) or 9 ([δθ, δω, δm]) with the residual dipole estimated."""
+        return 9 if self.residual_dipole_sigma_Am2 > 0.0 else 6
+
 
 @dataclass
 class MagMekfState:
@@ -137,7 +155,9 @@ class MagMekfState:
 
     q_eci_body: attitude estimate q̂, maps body components to ECI, scalar-first, unit.
     w_body_radps: body rate estimate ω̂ (body relative to ECI, body axes).
-    P: 6x6 covariance of the error state [δθ (rad), δω (rad/s)], body axes.
+    P: covariance of the error state [δθ (rad), δω (rad/s)(, δm (A m²))], body axes, 6x6
+        or 9x9.
+    m_res_body_Am2: residual dipole estimate (zero when not estimated).
     t_s: onboard time of the estimate.
     innovation: last measurement innovation ν (T, or dimensionless with normalize_field).
     nis: last normalised innovation squared νᵀ S⁻¹ ν (nan before the first update).
@@ -153,6 +173,7 @@ class MagMekfState:
     nis: float = math.nan
     recent_nis: list[float] = field(default_factory=list)
     n_covariance_resets: int = 0
+    m_res_body_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -165,14 +186,14 @@ def predicted_field_body(q_eci_body: np.ndarray, b_eci_T: np.ndarray) -> np.ndar
     return q_rotate(q_conj(q_eci_body), b_eci_T)
 
 
-def measurement_jacobian(b_pred_body: np.ndarray) -> np.ndarray:
-    """H (3x6) of the body-frame field on the error state [δθ, δω]: ``[[b̂×], 0]``.
+def measurement_jacobian(b_pred_body: np.ndarray, n_state: int = 6) -> np.ndarray:
+    """H (3 x n_state) of the body-frame field on the error state: ``[[b̂×], 0]``.
 
     From ``b(δθ) = R(q̂ ⊗ δq(δθ))ᵀ b_eci = R(δq)ᵀ b̂ ≈ (I − [δθ×]) b̂ = b̂ + [b̂×] δθ``.
     For the unit-vector measurement pass ``b̂/|b̂|`` (the norm is unchanged to first order).
     On the vector part of δq (δθ = 2 δq_v) this is ``+2[b̂×]`` (DESIGN §5).
     """
-    H = np.zeros((3, 6))
+    H = np.zeros((3, n_state))
     H[:, 0:3] = skew(b_pred_body)
     return H
 
@@ -200,25 +221,62 @@ def linearization_noise(b_pred_body: np.ndarray, P_att: np.ndarray) -> np.ndarra
 
 def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
                           h_wheels_body_Nms: np.ndarray | None = None,
-                          inertia_inv: np.ndarray | None = None) -> np.ndarray:
-    """F (6x6) of the linearised error dynamics ``ẋ = F x`` for x = [δθ, δω] (Eq. 60, fixed).
+                          inertia_inv: np.ndarray | None = None, *,
+                          r_body_m: np.ndarray | None = None,
+                          b_body_T: np.ndarray | None = None,
+                          m_res_body_Am2: np.ndarray | None = None,
+                          n_state: int = 6) -> np.ndarray:
+    """F (n x n) of the linearised error dynamics ``ẋ = F x``, x = [δθ, δω(, δm)] (Eq. 60, fixed).
 
     ``δθ̇ = −[ω×] δθ + δω`` (body-referenced error, q = q̂ ⊗ δq) and, from
-    ``J ω̇ = −ω × (J ω + h_w) + τ`` with τ and h_w known inputs,
-    ``J δω̇ = −δω × (J ω + h_w) − ω × J δω = ([(J ω + h_w)×] − [ω×] J) δω``.
+    ``J ω̇ = −ω × (J ω + h_w) + τ`` with h_w a known input,
+    ``J δω̇ = ([(J ω + h_w)×] − [ω×] J) δω + (∂τ/∂δθ) δθ + (∂τ/∂m) δm``.
     For a diagonal J and h_w = 0 the (4,5) entry is (J2 − J3) ω3 / J1 and the (4,6) entry
     (J2 − J3) ω2 / J1 (the paper prints / J2 for the latter).
+
+    Attitude-dependent torques (a body vector turns as ``v(δθ) = v̂ + [v̂×] δθ``):
+    gravity gradient ``τ = 3μ/r⁵ r × J r`` (r_body_m given):
+    ``∂τ/∂δθ = 3μ/r⁵ ([r×] J − [(J r)×]) [r×]``; residual dipole ``τ = m × b``
+    (b_body_T and m_res_body_Am2 given): ``∂τ/∂δθ = [m×][b×]``, ``∂τ/∂m = −[b×]``.
     """
     w = np.asarray(w_body_radps, dtype=float)
     J = np.asarray(inertia_kgm2, dtype=float)
     h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
     Jinv = np.linalg.inv(J) if inertia_inv is None else inertia_inv
     W = skew(w)
-    F = np.zeros((6, 6))
+    F = np.zeros((n_state, n_state))
     F[0:3, 0:3] = -W
     F[0:3, 3:6] = np.eye(3)
     F[3:6, 3:6] = Jinv @ (skew(J @ w + h) - W @ J)
+    dtau = np.zeros((3, 3))
+    if r_body_m is not None:
+        r = np.asarray(r_body_m, dtype=float)
+        k = 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5
+        R = skew(r)
+        dtau += k * (R @ J - skew(J @ r)) @ R
+    if b_body_T is not None:
+        B = skew(np.asarray(b_body_T, dtype=float))
+        if m_res_body_Am2 is not None:
+            dtau += skew(np.asarray(m_res_body_Am2, dtype=float)) @ B
+        if n_state == 9:
+            F[3:6, 6:9] = -Jinv @ B
+    F[3:6, 0:3] = Jinv @ dtau
     return F
+
+
+def environment_torque(q_eci_body: np.ndarray, inertia_kgm2: np.ndarray,
+                       r_eci_m: np.ndarray | None, b_eci_T: np.ndarray | None,
+                       m_res_body_Am2: np.ndarray | None) -> np.ndarray:
+    """The modelled attitude-dependent torques, body axes, N m: gravity gradient
+    ``3μ/r⁵ r_b × J r_b`` (paper Eq. 5) and the residual-dipole torque ``m × b_b``."""
+    tau = np.zeros(3)
+    qc = q_conj(q_eci_body)
+    if r_eci_m is not None:
+        r = q_rotate(qc, r_eci_m)
+        tau += 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5 * np.cross(r, inertia_kgm2 @ r)
+    if b_eci_T is not None and m_res_body_Am2 is not None:
+        tau += np.cross(m_res_body_Am2, q_rotate(qc, b_eci_T))
+    return tau
 
 
 def discretize(F: np.ndarray, Qc: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -259,9 +317,11 @@ def expm_taylor(A: np.ndarray, order: int = 10) -> np.ndarray:
     return E
 
 
-def _derivative(q, w, J, Jinv, tau, h):
-    # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ
+def _derivative(q, w, J, Jinv, tau, h, env):
+    # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ (+ the attitude-dependent torques)
     qdot = 0.5 * q_mul(q, np.array([0.0, w[0], w[1], w[2]]))
+    if env is not None:
+        tau = tau + environment_torque(q, J, *env)
     wdot = Jinv @ (tau - np.cross(w, J @ w + h))
     return qdot, wdot
 
@@ -270,30 +330,44 @@ def propagate_rigid_body(q_eci_body: np.ndarray, w_body_radps: np.ndarray, dt_s:
                          inertia_kgm2: np.ndarray,
                          torque_body_Nm: np.ndarray | None = None,
                          h_wheels_body_Nms: np.ndarray | None = None,
-                         max_substep_s: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+                         max_substep_s: float = 1.0, *,
+                         r_eci_m: np.ndarray | None = None,
+                         b_eci_T: np.ndarray | None = None,
+                         m_res_body_Am2: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """RK4 of the gyrostat attitude and rate over dt_s (sub-steps ≤ max_substep_s).
 
-    Torque and wheel momentum are held constant (zero-order hold) over the interval. The
-    quaternion is renormalised after every sub-step.
+    Torque, wheel momentum, position and field are held constant (zero-order hold) over the
+    interval; the gravity-gradient and residual-dipole torques (`environment_torque`) follow
+    the attitude inside it. The quaternion is renormalised after every sub-step.
     """
     J = np.asarray(inertia_kgm2, dtype=float)
     Jinv = np.linalg.inv(J)
     tau = np.zeros(3) if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
     h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
+    env = _env(r_eci_m, b_eci_T, m_res_body_Am2)
     q = np.asarray(q_eci_body, dtype=float)
     w = np.asarray(w_body_radps, dtype=float)
     n = max(1, math.ceil(dt_s / max_substep_s - 1e-9))
     hstep = dt_s / n
     for _ in range(n):
-        q, w = _rk4_step(q, w, hstep, J, Jinv, tau, h)
+        q, w = _rk4_step(q, w, hstep, J, Jinv, tau, h, env)
     return q, w
 
 
-def _rk4_step(q, w, dt, J, Jinv, tau, h):
-    k1q, k1w = _derivative(q, w, J, Jinv, tau, h)
-    k2q, k2w = _derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h)
-    k3q, k3w = _derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h)
-    k4q, k4w = _derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h)
+def _env(r_eci_m, b_eci_T, m_res_body_Am2):
+    if r_eci_m is None and (b_eci_T is None or m_res_body_Am2 is None):
+        return None
+    return (None if r_eci_m is None else np.asarray(r_eci_m, float),
+            None if b_eci_T is None else np.asarray(b_eci_T, float),
+            None if m_res_body_Am2 is None else np.asarray(m_res_body_Am2, float))
+
+
+def _rk4_step(q, w, dt, J, Jinv, tau, h, env=None):
+    k1q, k1w = _derivative(q, w, J, Jinv, tau, h, env)
+    k2q, k2w = _derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h, env)
+    k3q, k3w = _derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h, env)
+    k4q, k4w = _derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h, env)
     q = q + dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
     w = w + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
     return q_normalize(q), w
@@ -322,7 +396,8 @@ class MagMekf:
         self._J = J
         self._Jinv = np.linalg.inv(J)
         self._Qc = np.diag([config.attitude_noise_rad_rts ** 2] * 3
-                           + [config.rate_noise_radps2_rtHz ** 2] * 3)
+                           + [config.rate_noise_radps2_rtHz ** 2] * 3
+                           + [config.residual_dipole_noise_Am2_rts ** 2] * (config.n_state - 6))
         self.state: MagMekfState | None = None
 
     @property
@@ -338,18 +413,20 @@ class MagMekf:
         start (its along-field component is unknown: leave it zero).
         """
         P = self.initial_covariance() if P is None else np.array(P, dtype=float)
-        if P.shape != (6, 6):
-            raise ValueError(f"P must be 6x6, got shape {P.shape}")
+        n = self.config.n_state
+        if P.shape != (n, n):
+            raise ValueError(f"P must be {n}x{n}, got shape {P.shape}")
         self.state = MagMekfState(q_eci_body=q_normalize(q_eci_body),
                                   w_body_radps=np.array(w_body_radps, dtype=float),
                                   P=P, t_s=float(t_s))
         return self.state
 
     def initial_covariance(self) -> np.ndarray:
-        """P0 = diag(σθ² I, σω² I) from the config (paper Eq. 69)."""
+        """P0 = diag(σθ² I, σω² I(, σm² I)) from the config (paper Eq. 69)."""
         c = self.config
         return np.diag([c.initial_attitude_sigma_rad ** 2] * 3
-                       + [c.initial_rate_sigma_radps ** 2] * 3)
+                       + [c.initial_rate_sigma_radps ** 2] * 3
+                       + [c.residual_dipole_sigma_Am2 ** 2] * (c.n_state - 6))
 
     def _require_state(self) -> MagMekfState:
         if self.state is None:
@@ -357,14 +434,19 @@ class MagMekf:
         return self.state
 
     def propagate(self, t_s: float, torque_body_Nm: np.ndarray | None = None,
-                  h_wheels_body_Nms: np.ndarray | None = None) -> MagMekfState:
+                  h_wheels_body_Nms: np.ndarray | None = None, *,
+                  r_eci_m: np.ndarray | None = None,
+                  b_eci_T: np.ndarray | None = None) -> MagMekfState:
         """Predict the estimate and covariance from ``state.t_s`` to ``t_s``.
 
         torque_body_Nm: the known external torque (e.g. commanded rod dipole × model field),
         held over the interval; h_wheels_body_Nms: the wheel momentum, body axes (zero in
-        coarse mode). The estimate is integrated by RK4 and P by Φ = expm(F dt) with Van
-        Loan's Qd on each sub-step of at most ``config.max_substep_s`` (paper Eqs 50-52,
-        with the fixed Eq. 60), F evaluated at the sub-step's mean rate.
+        coarse mode). r_eci_m (onboard position) adds the gravity-gradient torque, b_eci_T
+        (model field) the residual-dipole torque of the estimated dipole; both held over
+        the interval, both following the attitude. The estimate is integrated by RK4 and P
+        by Φ = exp(F dt) with Van Loan's Qd on each sub-step of at most
+        ``config.max_substep_s`` (paper Eqs 50-52, with the fixed Eq. 60), F evaluated at
+        the sub-step's mean rate.
         """
         s = self._require_state()
         dt = float(t_s) - s.t_s
@@ -377,13 +459,21 @@ class MagMekf:
         n = max(1, math.ceil(dt / self.config.max_substep_s - 1e-9))
         step = dt / n
         q, w, P = s.q_eci_body, s.w_body_radps, s.P
+        nx = self.config.n_state
+        m_res = s.m_res_body_Am2 if nx == 9 else None
+        env = _env(r_eci_m, b_eci_T, m_res)
         for _ in range(n):
-            q, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h)
+            q_next, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h, env)
             # F at the sub-step's mid rate: Φ is then second-order accurate in the step.
-            F = error_dynamics_matrix(0.5 * (w + w_next), self._J, h, self._Jinv)
+            qc = q_conj(q)
+            F = error_dynamics_matrix(
+                0.5 * (w + w_next), self._J, h, self._Jinv,
+                r_body_m=None if r_eci_m is None else q_rotate(qc, r_eci_m),
+                b_body_T=None if b_eci_T is None else q_rotate(qc, b_eci_T),
+                m_res_body_Am2=m_res, n_state=nx)
             Phi, Qd = discretize(F, self._Qc, step)
             P = Phi @ P @ Phi.T + Qd
-            w = w_next
+            q, w = q_next, w_next
         s.q_eci_body, s.w_body_radps, s.P = q, w, 0.5 * (P + P.T)
         s.t_s = float(t_s)
         return s
@@ -419,7 +509,8 @@ class MagMekf:
         else:
             z, h_pred, r = b_meas, b_pred, c.mag_noise_T ** 2
         nu = z - h_pred
-        H = measurement_jacobian(h_pred)
+        nx = c.n_state
+        H = measurement_jacobian(h_pred, nx)
         P = s.P
         PHt = P @ H.T
         S = H @ PHt + r * np.eye(3)
@@ -427,13 +518,15 @@ class MagMekf:
             S = S + linearization_noise(h_pred, P[0:3, 0:3])
         K = np.linalg.solve(S, PHt.T).T  # S symmetric: K = P Hᵀ S⁻¹
         dx = K @ nu
-        IKH = np.eye(6) - K @ H
+        IKH = np.eye(nx) - K @ H
         P = IKH @ P @ IKH.T + r * (K @ K.T)
         dtheta = dx[0:3]
-        G = reset_jacobian(dtheta)
+        G = reset_jacobian(dtheta, nx)
         P = G @ P @ G.T
         s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dtheta)))
         s.w_body_radps = s.w_body_radps + dx[3:6]
+        if nx == 9:
+            s.m_res_body_Am2 = s.m_res_body_Am2 + dx[6:9]
         s.P = 0.5 * (P + P.T)
         s.innovation = nu
         s.nis = float(nu @ np.linalg.solve(S, nu))
@@ -446,14 +539,14 @@ class MagMekf:
         return nu.copy()
 
 
-def reset_jacobian(dtheta_rad: np.ndarray) -> np.ndarray:
-    """G (6x6) mapping the post-update error onto the reset estimate's error.
+def reset_jacobian(dtheta_rad: np.ndarray, n_state: int = 6) -> np.ndarray:
+    """G (n x n) mapping the post-update error onto the reset estimate's error.
 
     After ``q̂⁺ = q̂ ⊗ δq(a)`` the true error is ``log(δq(a)⁻¹ ⊗ δq(b))``
     ``= (b − a) − ½ a × b + O(3) = (I − ½[a×])(b − a) + O(3)`` (BCH, Hamilton product), so
-    ``G = diag(I − ½[a×], I)`` with ``a`` the applied correction δθ.
+    ``G = diag(I − ½[a×], I(, I))`` with ``a`` the applied correction δθ.
     """
-    G = np.eye(6)
+    G = np.eye(n_state)
     G[0:3, 0:3] -= 0.5 * skew(np.asarray(dtheta_rad, dtype=float))
     return G
 
@@ -467,11 +560,12 @@ def nees(state: MagMekfState, q_true_eci_body: np.ndarray, w_true_body_radps: np
     """Normalised estimation error squared ``eᵀ P⁻¹ e``, e = [δθ_true, ω_true − ω̂].
 
     For the bench's tests and logs: truth is passed in, never read by the filter. A
-    consistent filter gives a chi-square variable with 6 degrees of freedom (mean 6).
+    consistent filter gives a chi-square variable with 6 degrees of freedom (mean 6); with
+    the residual dipole estimated it uses the [δθ, δω] block of P.
     """
     e = np.concatenate((attitude_error_vector(state.q_eci_body, q_true_eci_body),
                         np.asarray(w_true_body_radps, dtype=float) - state.w_body_radps))
-    return float(e @ np.linalg.solve(state.P, e))
+    return float(e @ np.linalg.solve(state.P[:6, :6], e))
 
 
 def rate_from_two_field_samples(b1_body_T: np.ndarray, b2_body_T: np.ndarray, dt_s: float,
