@@ -1,6 +1,7 @@
 """The `bench` command line: run, check, list, replay, export (also `python -m bench`)."""
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -53,8 +54,11 @@ class Progress:
 
 
 def run_one(path: Path, out_dir: Path | None, overrides: list[str], duration: float | None,
-            seed: int | None, rerun: bool, show_progress: bool):
-    """Load, fly and report one scenario. Raises ScenarioError before creating anything."""
+            seed: int | None, rerun: bool, show_progress: bool, mc_run: int | None = None):
+    """Load, fly and report one scenario. Raises ScenarioError before creating anything.
+
+    With `mc_run`, fly run `mc_run` of the Monte Carlo campaign whose seed is `seed`: the
+    same dispersions and noise seed as in `bench montecarlo`, with the full outputs."""
     from dataclasses import replace
 
     from bench.sim.loop import Simulation, output_dir
@@ -62,10 +66,18 @@ def run_one(path: Path, out_dir: Path | None, overrides: list[str], duration: fl
     from bench.telemetry.mcap_log import McapLog
     from bench.verify.report import write_run_outputs
 
-    s = load_scenario(path, overrides, duration)
-    if seed is not None:
-        s = replace(s, scenario=replace(s.scenario, seed=seed))
-    sim = Simulation(s, str(path))
+    fsw_inertia = None
+    if mc_run is not None:
+        from bench.montecarlo.dispersions import load_run
+        from bench.montecarlo.runner import load_run_nominal_inertia
+
+        s, _ = load_run(path, seed or 0, mc_run, overrides, duration)
+        fsw_inertia = load_run_nominal_inertia(str(path), overrides, duration)
+    else:
+        s = load_scenario(path, overrides, duration)
+        if seed is not None:
+            s = replace(s, scenario=replace(s.scenario, seed=seed))
+    sim = Simulation(s, str(path), fsw_inertia_kgm2=fsw_inertia)
     out = out_dir if out_dir is not None else output_dir(LOG_ROOT, s.scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     revision = _git_revision()
@@ -97,7 +109,8 @@ def _cmd_run(args) -> int:
 
     try:
         result = run_one(Path(args.scenario), args.out, args.set or [], args.duration,
-                         args.seed, args.rerun, not args.quiet and sys.stderr.isatty())
+                         args.seed, args.rerun, not args.quiet and sys.stderr.isatty(),
+                         args.mc_run)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -105,6 +118,51 @@ def _cmd_run(args) -> int:
     print(f"{result.scenario}: {result.status.upper()} in {result.wall_s:.1f} s wall "
           f"({result.speedup:,.0f}x real time); outputs in {result.out_dir}/")
     return result.exit_code
+
+
+def _cmd_montecarlo(args) -> int:
+    from bench.montecarlo.report import write_campaign
+    from bench.montecarlo.runner import run_campaign
+    from bench.sim.loop import output_dir
+
+    path = Path(args.scenario)
+    if args.runs < 1:
+        print(f"error: -n: expected at least 1 run, got {args.runs}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        s = load_scenario(path, args.set or [], args.duration)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not s.dispersions:
+        print(f"warning: {path} declares no [[dispersions]]: runs differ by noise seed only",
+              file=sys.stderr)
+    workers = f"Dask cluster {args.dask}" if args.dask else \
+        f"{args.workers or os.cpu_count()} local worker(s)"
+    done = [0]
+
+    def on_result(rec):
+        done[0] += 1
+        if not args.quiet:
+            print(f"[{done[0]}/{args.runs}] run {rec.index}: {rec.status}"
+                  + (f" ({rec.error})" if rec.error else "") + f" {rec.wall_s:.1f} s",
+                  file=sys.stderr)
+
+    t0 = time.perf_counter()
+    records, interrupted = run_campaign(str(path), args.runs, args.seed, workers=args.workers,
+                                        dask_address=args.dask, overrides=tuple(args.set or ()),
+                                        duration_s=args.duration, on_result=on_result)
+    out = args.out or output_dir(LOG_ROOT, f"{s.scenario.name}-mc")
+    summary = write_campaign(out, s.scenario.name, str(path), args.seed, records, interrupted,
+                             args.runs, time.perf_counter() - t0, workers)
+    for req, r in summary["requirements"].items():
+        print(f"{req}: {r['passed']}/{r['n']} runs passed (95 % interval "
+              f"[{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}])")
+    print(f"{s.scenario.name}: {len(records)}/{args.runs} runs in {summary['wall_s']:.1f} s "
+          f"on {workers}; outputs in {out}/")
+    if interrupted:
+        return EXIT_ABORTED
+    return EXIT_PASSED if all(r.status == "passed" for r in records) else EXIT_FAILED
 
 
 def _scenario_files(paths: list[str]) -> list[Path]:
@@ -218,7 +276,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (scenarios/*.toml)")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="run directory (default logs/<scenario>/<UTC timestamp>/)")
-    p.add_argument("--seed", type=int, help="override the scenario's random seed")
+    p.add_argument("--seed", type=int, help="override the scenario's random seed (with "
+                                            "--mc-run: the campaign seed)")
+    p.add_argument("--mc-run", type=int, metavar="I",
+                   help="fly run I of the Monte Carlo campaign of seed --seed (default 0)")
     p.add_argument("--rerun", action="store_true", help="also write recording.rrd (Rerun)")
     common(p)
     p.set_defaults(func=_cmd_run)
@@ -231,6 +292,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory (default logs/check/<UTC timestamp>/)")
     common(p)
     p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("montecarlo", help="Monte Carlo campaign over the scenario's "
+                       "[[dispersions]]", description="Fly N dispersed runs of a scenario on a "
+                       "local process pool or a Dask cluster; runs.csv, campaign.md with "
+                       "success rates (Wilson 95 % intervals), percentiles, histograms, the "
+                       "worst runs and how to replay each, summary.json.")
+    p.add_argument("scenario", help="scenario file with [[dispersions]]")
+    p.add_argument("-n", "--runs", type=int, required=True, metavar="N", help="number of runs")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    p.add_argument("--workers", type=int, metavar="K", help="local processes (default: cores)")
+    p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS "
+                                                     "(tcp://host:port) instead")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="campaign directory (default logs/<scenario>-mc/<UTC timestamp>/)")
+    common(p)
+    p.set_defaults(func=_cmd_montecarlo)
 
     from bench.fsw.control.gains_cli import add_gains_parser
     from bench.geomag.cli import add_field_parser

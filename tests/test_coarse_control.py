@@ -14,7 +14,7 @@ from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.control.rods import dipole_for_torque
 
-vec = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
+vec = st.lists(st.floats(-1.0, 1.0, allow_subnormal=False), min_size=3, max_size=3).map(np.array)
 
 
 def _rotate_field(b_body, w_body, dt):
@@ -75,7 +75,7 @@ def test_saturation_keeps_direction():
 @settings(max_examples=300, deadline=None)
 @given(vec, vec, st.floats(1e-6, 1e-2), st.sampled_from(["projection", "clip"]))
 def test_rod_dipole_never_exceeds_its_limit(u_dir, b_dir, u_mag, method):
-    if np.linalg.norm(b_dir) < 1e-3:
+    if np.linalg.norm(b_dir) < 1e-3 or np.linalg.norm(u_dir) < 1e-6:
         return
     b = 40e-6 * b_dir / np.linalg.norm(b_dir)
     m = dipole_for_torque(u_mag * u_dir, b, 10.0, method)

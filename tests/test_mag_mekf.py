@@ -484,12 +484,13 @@ def test_config_and_call_order_are_checked():
         f.propagate(5.0)
 
 
-# --- (d) modelled environment torques and the residual-dipole states -------------------------
+# --- (d) modelled environment torques and the torque-bias states ----------------------------
 
 def test_environment_torque_jacobians_match_finite_differences():
-    """∂τ/∂δθ of gravity gradient + residual dipole and ∂τ/∂m (the F blocks of
+    """∂τ/∂δθ of gravity gradient + a known residual dipole (the F block of
     `error_dynamics_matrix`) against central differences of `environment_torque` under
-    q = q̂ ⊗ δq(δθ); the torques themselves against their closed forms."""
+    q = q̂ ⊗ δq(δθ); the torques themselves against their closed forms (Eq. 5, m × b); the
+    torque-bias block is J⁻¹."""
     rng = np.random.default_rng(11)
     q0 = q_normalize(rng.normal(size=4))
     r_eci = A_ORBIT * random_unit(rng)
@@ -505,35 +506,31 @@ def test_environment_torque_jacobians_match_finite_differences():
         (environment_torque(q_mul(q0, q_from_rotvec(eps * e)), INERTIA_FULL, r_eci, b_eci, m_res)
          - environment_torque(q_mul(q0, q_from_rotvec(-eps * e)), INERTIA_FULL, r_eci, b_eci,
                               m_res)) / (2 * eps) for e in np.eye(3)])
-    d_m = np.column_stack([
-        (environment_torque(q0, INERTIA_FULL, None, b_eci, m_res + e)
-         - environment_torque(q0, INERTIA_FULL, None, b_eci, m_res - e)) / 2 for e in np.eye(3)])
     F = error_dynamics_matrix(W_TEST, INERTIA_FULL, H_WHEELS, r_body_m=r_b, b_body_T=b_b,
                               m_res_body_Am2=m_res, n_state=9)
     Jinv = np.linalg.inv(INERTIA_FULL)
     assert np.allclose(F[3:6, 0:3], Jinv @ d_theta, rtol=1e-6, atol=1e-14)
-    assert np.allclose(F[3:6, 6:9], Jinv @ d_m, rtol=1e-9, atol=1e-16)
+    assert np.allclose(F[3:6, 6:9], Jinv, rtol=1e-15, atol=0)
     assert np.array_equal(F[6:9], np.zeros((3, 9)))
     assert np.allclose(F[:6, :6], error_dynamics_matrix(W_TEST, INERTIA_FULL, H_WHEELS)
                        + np.block([[np.zeros((3, 6))], [Jinv @ d_theta, np.zeros((3, 3))]]),
                        rtol=1e-6, atol=1e-14)
 
 
-def test_filter_estimates_a_residual_dipole_from_the_magnetometer_alone():
-    """Truth: a slow tumble under the torque m_res × b of a body-fixed dipole (2 A m² class,
-    ~50-80 µN m: the paper's Table IX residual magnetic torque), DOP853. A filter that
-    ignores it (6 states) against one estimating it (9 states) from a 30° start, noise-free
-    magnetometer every 10 s. Over orbits 2-3 the 6-state filter diverges (measured 180°);
-    the 9-state filter stays within 3° per axis (measured 2.1°, inside its own 2-4° sigma
-    set by the rate process noise) and ends with the dipole within 0.02 A m² per axis
-    (measured 0.005)."""
-    m_true = np.array([1.2, -0.8, 1.5])
+def test_torque_bias_states_absorb_an_unmodelled_constant_torque():
+    """Truth: a slow tumble under a constant body torque of 20 µN m class (the order of the
+    aerodynamic torque plus a residual-dipole calibration error), DOP853. A filter without
+    the torque-bias states against one with them, 30° start, noise-free magnetometer every
+    10 s. Noise-free data and a model that now matches the truth: the 9-state filter's
+    error must vanish (≤ 0.05° per axis over orbits 2-3; measured 0.001°) and its bias
+    must end within 1 µN m per axis, while the 6-state filter carries a visible error
+    (> 0.5°; measured 1.5°)."""
+    tau_true = np.array([12e-6, -8e-6, 15e-6])
 
     def rhs(t, x):
         q, w = x[:4], x[4:]
-        b_b = q_rotate(q_conj(q / np.linalg.norm(q)), b_eci_T(t))
         qdot = 0.5 * q_mul(q, np.concatenate(([0.0], w)))
-        wdot = np.linalg.solve(INERTIA, np.cross(m_true, b_b) - np.cross(w, INERTIA @ w))
+        wdot = np.linalg.solve(INERTIA, tau_true - np.cross(w, INERTIA @ w))
         return np.concatenate((qdot, wdot))
 
     ts = np.arange(0.0, 3.0 * T_ORBIT, DT_SAMPLE)
@@ -543,21 +540,21 @@ def test_filter_estimates_a_residual_dipole_from_the_magnetometer_alone():
     xs[:, :4] /= np.linalg.norm(xs[:, :4], axis=1)[:, None]
     q_init = q_mul(Q0_TRUE, q_from_axis_angle(np.array([0.6, 0.0, 0.8]), math.radians(30)))
     worst = {}
-    for n_state, sigma_m in ((6, 0.0), (9, 2.0)):
-        f = MagMekf(MagMekfConfig(residual_dipole_sigma_Am2=sigma_m,
+    for n_state, sigma in ((6, 0.0), (9, 3e-5)):
+        f = MagMekf(MagMekfConfig(torque_bias_sigma_Nm=sigma,
                                   initial_attitude_sigma_rad=math.radians(45)), INERTIA)
         f.initialize(q_init, W0_TUMBLE, 0.0)
         errs = []
         for k, t in enumerate(ts):
-            f.propagate(t, b_eci_T=b_eci_T(t))
+            f.propagate(t)
             b_model = b_eci_T(t)
             f.update_mag(t, q_rotate(q_conj(xs[k, :4]), b_model), b_model)
             if t >= T_ORBIT:
                 errs.append(np.abs(np.degrees(error_angles_321(f.state.q_eci_body, xs[k, :4]))))
         worst[n_state] = float(np.max(errs))
         if n_state == 9:
-            assert np.max(np.abs(f.state.m_res_body_Am2 - m_true)) < 0.02, f.state.m_res_body_Am2
+            assert np.max(np.abs(f.state.torque_bias_Nm - tau_true)) < 1e-6, f.state.torque_bias_Nm
     print(f"max per-axis error over orbits 2-3: 6 states {worst[6]:.2f}°, 9 states "
           f"{worst[9]:.3f}°")
-    assert worst[9] < 3.0
-    assert worst[6] > 20.0
+    assert worst[9] < 0.05
+    assert worst[6] > 0.5

@@ -38,6 +38,7 @@ from bench.astro.quaternion import R_to_q, q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
+from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
@@ -63,19 +64,30 @@ class Config:
     detumble_rate_deg_s: float = 1.0
     dwell_s: float = 600.0
     point_sigma_deg: float = 15.0
-    disturbance_torque_Nm: float = 66.7e-6  # gain design: Table IX worst-case sum
-    allowed_error_deg: float = 40.0  # gain design: ADC-3
+    filter_settle_s: float = 0.0  # B-dot keeps damping this long after the filter starts
+    gain_design: str = "magnetic"  # or "paper" (Eqs 19-35, designed for three-axis torque)
+    disturbance_torque_Nm: float = 66.7e-6  # "paper" design: Table IX worst-case sum
+    allowed_error_deg: float = 40.0  # "paper" design: ADC-3
     torque_method: str = "projection"  # or "clip" (the paper's)
     mag_noise_nT: float = 300.0  # sensor noise + onboard-model error + bias (unknown)
     onboard_field_model: str = "WMM2020"
     onboard_field_degree: int = 8
     onboard_frame: str = "gmst"
-    residual_dipole_sigma_Am2: float = 1.0  # filter P0 of the residual dipole; 0: not estimated
-    cancel_residual_dipole: bool = True  # subtract the estimated dipole from the command
+    # Ground calibration of the spacecraft's residual dipole, body axes: modelled in the
+    # filter and cancelled by the rods. Default: the bench's default spacecraft
+    # (0.577 A m^2 per axis) measured 13 % low, a magnetic-facility calibration error.
+    residual_dipole_Am2: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    cancel_residual_dipole: bool = True
+    torque_bias_sigma_Nm: float = 0.0  # filter P0 of the torque-bias states; 0: not estimated
+    # Unmodelled torque behind the filter's rate process noise (mag_mekf.DEFAULT_RATE_NOISE:
+    # Table IX's residual magnetic torque; lower values lose lost-in-space convergence).
+    filter_torque_noise_Nm: float = 50e-6
 
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
             raise ValueError("initial_mode must be DETUMBLE or COARSE_POINT")
+        if self.gain_design not in ("magnetic", "paper"):
+            raise ValueError("gain_design must be magnetic or paper")
         if self.torque_method not in ("projection", "clip"):
             raise ValueError("torque_method must be projection or clip")
         if not 0 < self.actuation_s:
@@ -117,8 +129,12 @@ class CoarseAdcs:
         self.field = OnboardField(OnboardFieldConfig(c.onboard_field_model,
                                                      c.onboard_field_degree,
                                                      c.onboard_frame), epoch)
+        # white angular acceleration of RMS torque/J in a 1 Hz bandwidth (mag_mekf)
+        rate_noise = c.filter_torque_noise_Nm / float(np.max(np.diag(J)))
         self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9,
-                                          residual_dipole_sigma_Am2=c.residual_dipole_sigma_Am2),
+                                          residual_dipole_Am2=c.residual_dipole_Am2,
+                                          torque_bias_sigma_Nm=c.torque_bias_sigma_Nm,
+                                          rate_noise_radps2_rtHz=rate_noise),
                             J)
         self.modes = _ModeState(c.initial_mode)
         self.prev: _Clean | None = None
@@ -126,6 +142,7 @@ class CoarseAdcs:
         self.dipole = np.zeros(3)
         self.torque_est = np.zeros(3)
         self.gains = None  # designed at the first GPS fix (needs the orbit rate)
+        self.filter_start_s = math.inf
         self.k_bdot = None
 
     def command_mode(self, mode: str) -> None:
@@ -136,8 +153,11 @@ class CoarseAdcs:
         n = math.sqrt(MU_EARTH_M3PS2 / float(np.linalg.norm(r)) ** 3)
         J = np.diag(self.J)
         self.k_bdot = bdot_gain(n, self.c.bdot_geomag_inclination_deg * DEG, float(J.min()))
-        self.gains = design_pd_gains(self.J, n, self.c.disturbance_torque_Nm,
-                                     self.c.allowed_error_deg * DEG)
+        if self.c.gain_design == "paper":
+            self.gains = design_pd_gains(self.J, n, self.c.disturbance_torque_Nm,
+                                         self.c.allowed_error_deg * DEG)
+        else:
+            self.gains = magnetic_pd_gains(self.J, n)
 
     def _clean_readings(self, meas: Measurements, t_s: float) -> list:
         if not self.c.time_sharing:
@@ -199,12 +219,14 @@ class CoarseAdcs:
             w0 = rate_from_two_field_samples(self.prev.b_body_T, self.last.b_body_T,
                                              self.last.t_s - self.prev.t_s)
             self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
+            self.filter_start_s = m.t_s
         self._propagate(m.t_s, r, b_model)
         self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
 
     def _propagate(self, t: float, r=None, b_model=None) -> None:
         """Filter to t with the known torques: the rods' (commanded, duty-averaged), gravity
-        gradient at the onboard position and the estimated residual dipole's m × b."""
+        gradient at the onboard position, the calibrated residual dipole's m × b and the
+        estimated torque bias (inside MagMekf)."""
         if r is None:
             r, _ = self.nav.state_at(t)
             b_model = self.field.b_eci_T(t, r)
@@ -216,6 +238,7 @@ class CoarseAdcs:
         ideal = None
         st = self.mekf.state
         pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
+                    and t - self.filter_start_s >= c.filter_settle_s
                     and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < c.point_sigma_deg * DEG)
         if pointing and self.last is not None:
             r, v = self.nav.state_at(t)
@@ -225,9 +248,9 @@ class CoarseAdcs:
                               self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
             m_ff = np.zeros(3)
-            if c.cancel_residual_dipole and c.residual_dipole_sigma_Am2 > 0:
+            if c.cancel_residual_dipole:
                 # the rods act for `duty` of the cycle, the residual dipole all of it
-                m_ff = -st.m_res_body_Am2 / self._duty()
+                m_ff = -np.asarray(c.residual_dipole_Am2) / self._duty()
             dipole = saturate_per_axis(
                 dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method) + m_ff,
                 c.m_max_Am2)

@@ -72,6 +72,11 @@ def _read(path: Path) -> dict:
         raise ScenarioError(str(path), "", f"malformed TOML: {_one_line(exc)}") from None
 
 
+def load_raw(path: str | Path) -> dict:
+    """The file's TOML table as written (file units), for tools that need nominal values."""
+    return _read(Path(path))
+
+
 def _join(keys: list[str]) -> str:
     return ".".join(map(_key_text, keys))
 
@@ -338,6 +343,28 @@ def _check_checks(s: Scenario, f: str) -> None:
                                                         f"({s.time.duration_s:g} s)")
 
 
+def _check_dispersions(s: Scenario, raw: dict, f: str) -> None:
+    """Key paths exist, once each; parameters make sense (one draw, docs/montecarlo.md)."""
+    from bench.montecarlo.dispersions import sample
+
+    seen = set()
+    for i, d in enumerate(s.dispersions):
+        keys = d.path.split(".")
+        if not all(keys):
+            raise ScenarioError(f, f"dispersions[{i}].key", f"expected a dotted key path, got "
+                                                            f"{d.path!r}")
+        try:
+            _check_override_path(keys, f)
+        except ScenarioError as exc:
+            raise ScenarioError(f, f"dispersions[{i}].key", exc.message) from None
+        if d.path in seen:
+            raise ScenarioError(f, f"dispersions[{i}].key", f"expected each key once; "
+                                                            f"{d.path} is dispersed twice")
+        seen.add(d.path)
+    if s.dispersions:
+        sample(raw, s.dispersions, f, 0, 0)
+
+
 def _check_duration_override(s: Scenario, duration_s, f: str) -> Scenario:
     k = next(fl.metadata["key"] for fl in dataclasses.fields(Time) if fl.name == "duration_s")
     ok = isinstance(duration_s, (int, float)) and not isinstance(duration_s, bool) and \
@@ -398,6 +425,7 @@ def load_scenario(path: str | Path, overrides: list[str] = (), duration_s: float
     _check_sensor_tables(s, raw.get("sensors"), f)
     _check_events(s, f)
     _check_checks(s, f)
+    _check_dispersions(s, raw, f)
     if duration_s is not None:
         s = _check_duration_override(s, duration_s, f)
     _check_fsw(s, f)

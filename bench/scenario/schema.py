@@ -206,6 +206,24 @@ class Check:
 
 
 @dataclass(frozen=True)
+class Dispersion:
+    """One dispersed parameter of a Monte Carlo campaign (docs/montecarlo.md)."""
+
+    path: str = key("key", doc="key path in file units, e.g. attitude.rate_body_deg_s")
+    distribution: str = key("distribution",
+                            choices=("uniform", "normal", "truncated_normal", "choice"))
+    low: typing.Any = key("low", None, doc="uniform / truncated_normal lower bound (number "
+                                           "or one per component)")
+    high: typing.Any = key("high", None, doc="uniform / truncated_normal upper bound")
+    mean: typing.Any = key("mean", 0.0, doc="normal / truncated_normal mean")
+    sigma: typing.Any = key("sigma", None, doc="normal / truncated_normal standard deviation")
+    values: typing.Any = key("values", None, doc="choice: an array of the values to pick from")
+    apply: str = key("apply", "set", choices=("set", "add", "scale"),
+                     doc="set: value = sample; add: nominal + sample; scale: nominal x "
+                         "(1 + sample)")
+
+
+@dataclass(frozen=True)
 class Scenario:
     scenario: Meta = key("scenario")
     time: Time = key("time")
@@ -220,3 +238,5 @@ class Scenario:
     actuators: Actuators = key("actuators", default_factory=Actuators)
     fsw: Fsw = key("fsw", default_factory=Fsw)
     events: list[Event] = key("events", default_factory=list)
+    dispersions: list[Dispersion] = key("dispersions", default_factory=list,
+                                        doc="Monte Carlo dispersions ([[dispersions]] tables)")

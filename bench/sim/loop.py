@@ -84,7 +84,10 @@ class Abort(Exception):
 class Simulation:
     """One scenario run: plant, environment, sensors, flight software, actuators, records."""
 
-    def __init__(self, s: Scenario, file: str = "<scenario>"):
+    def __init__(self, s: Scenario, file: str = "<scenario>",
+                 fsw_inertia_kgm2: np.ndarray | None = None):
+        """`fsw_inertia_kgm2`: the flight software's onboard inertia, if not the scenario's
+        (a Monte Carlo run disperses the plant's inertia, not the design value)."""
         self.s = s
         self.file = file
         self.schedule = Schedule.from_scenario(s)
@@ -97,7 +100,8 @@ class Simulation:
         config_cls = getattr(fsw_cls, "Config", None)
         config = parse_table(config_cls, s.fsw.config, file, "fsw.config") if config_cls else None
         context = FswContext(epoch_utc_iso=s.time.epoch_utc, fsw_period_s=s.rates.fsw_period_s,
-                             inertia_kgm2=inertia_matrix(s.spacecraft.inertia_kgm2))
+                             inertia_kgm2=inertia_matrix(s.spacecraft.inertia_kgm2)
+                             if fsw_inertia_kgm2 is None else np.asarray(fsw_inertia_kgm2))
         self.fsw = fsw_cls(config, context)
         self.env = s.environment
         self.commands = Commands()

@@ -42,13 +42,13 @@ Additions the paper does not have, each needed for a 90° lost-in-space start (t
 numbers in docs/estimation.md): the covariance reset Jacobian (`reset_jacobian`); the
 measurement's second-order term as extra noise while P is large (`linearization_noise`);
 a covariance reset to P0 when the recent NIS says the filter has locked onto a wrong
-attitude (``MagMekfConfig.reset_nis_mean``). And two for the loop, where the unmodelled
+attitude (``MagMekfConfig.reset_nis_mean``). And two for the loop, where unmodelled
 torques dominate the error: the attitude-dependent torques the flight software can model
-(gravity gradient from the onboard position, the residual-dipole torque m × b from the model
-field) inside the propagation and its Jacobian, and optionally the spacecraft's residual
-dipole as three more states (``MagMekfConfig.residual_dipole_sigma_Am2`` > 0; Inamori et
-al., "Magnetic dipole moment estimation and compensation for an accurate attitude control
-in nano-satellite missions", Acta Astronautica 68, 2011).
+(gravity gradient from the onboard position; the residual-dipole torque m × b of the
+ground-calibrated dipole, from the model field) inside the propagation and its Jacobian;
+and optionally a body-fixed torque bias as three more states
+(``MagMekfConfig.torque_bias_sigma_Nm`` > 0) that absorbs what is left (aerodynamic torque,
+the dipole's calibration error): a random-walk disturbance-torque state.
 
 Units are SI (T, rad, rad/s, N m, N m s, s). This module is flight software: it imports
 only numpy and bench.astro, and never sees truth (the `nees` helper takes truth as
@@ -107,9 +107,11 @@ class MagMekfConfig:
         a mean of 10 over 6 samples (χ²₁₈ > 60, probability 2e-6 for a consistent filter),
         only acts on a filter that has locked onto a wrong attitude. ``math.inf`` disables it.
     max_substep_s: longest integration / covariance sub-step of `MagMekf.propagate`, s.
-    residual_dipole_sigma_Am2: P0 sigma of the spacecraft's residual dipole, body axes; > 0
-        adds it as states 7-9 (constant plus a random walk of spectral density
-        ``residual_dipole_noise_Am2_rts``², A m²/√s). 0 (default): not estimated.
+    residual_dipole_Am2: the spacecraft's residual dipole as calibrated on ground, body
+        axes: its torque m × b is modelled in the propagation (not estimated).
+    torque_bias_sigma_Nm: P0 sigma of a body-fixed torque bias, N m; > 0 adds it as states
+        7-9 (constant plus a random walk of spectral density ``torque_bias_noise_Nm_rts``²,
+        N m/√s). 0 (default): not estimated.
     """
 
     mag_noise_T: float = 100e-9
@@ -122,8 +124,9 @@ class MagMekfConfig:
     reset_nis_mean: float = 10.0
     reset_window: int = 6
     max_substep_s: float = 1.0
-    residual_dipole_sigma_Am2: float = 0.0
-    residual_dipole_noise_Am2_rts: float = 1e-4
+    residual_dipole_Am2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    torque_bias_sigma_Nm: float = 0.0
+    torque_bias_noise_Nm_rts: float = 1e-8
 
     def __post_init__(self):
         for name in ("mag_noise_T", "initial_attitude_sigma_rad", "initial_rate_sigma_radps",
@@ -132,7 +135,7 @@ class MagMekfConfig:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value > 0")
         for name in ("rate_noise_radps2_rtHz", "attitude_noise_rad_rts",
-                     "residual_dipole_sigma_Am2", "residual_dipole_noise_Am2_rts"):
+                     "torque_bias_sigma_Nm", "torque_bias_noise_Nm_rts"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value >= 0")
@@ -145,8 +148,8 @@ class MagMekfConfig:
 
     @property
     def n_state(self) -> int:
-        """6 ([δθ, δω]) or 9 ([δθ, δω, δm]) with the residual dipole estimated."""
-        return 9 if self.residual_dipole_sigma_Am2 > 0.0 else 6
+        """6 ([δθ, δω]) or 9 ([δθ, δω, δτ_b]) with the torque bias estimated."""
+        return 9 if self.torque_bias_sigma_Nm > 0.0 else 6
 
 
 @dataclass
@@ -155,9 +158,9 @@ class MagMekfState:
 
     q_eci_body: attitude estimate q̂, maps body components to ECI, scalar-first, unit.
     w_body_radps: body rate estimate ω̂ (body relative to ECI, body axes).
-    P: covariance of the error state [δθ (rad), δω (rad/s)(, δm (A m²))], body axes, 6x6
+    P: covariance of the error state [δθ (rad), δω (rad/s)(, δτ_b (N m))], body axes, 6x6
         or 9x9.
-    m_res_body_Am2: residual dipole estimate (zero when not estimated).
+    torque_bias_Nm: torque bias estimate, body axes (zero when not estimated).
     t_s: onboard time of the estimate.
     innovation: last measurement innovation ν (T, or dimensionless with normalize_field).
     nis: last normalised innovation squared νᵀ S⁻¹ ν (nan before the first update).
@@ -173,7 +176,7 @@ class MagMekfState:
     nis: float = math.nan
     recent_nis: list[float] = field(default_factory=list)
     n_covariance_resets: int = 0
-    m_res_body_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    torque_bias_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -226,18 +229,18 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
                           b_body_T: np.ndarray | None = None,
                           m_res_body_Am2: np.ndarray | None = None,
                           n_state: int = 6) -> np.ndarray:
-    """F (n x n) of the linearised error dynamics ``ẋ = F x``, x = [δθ, δω(, δm)] (Eq. 60, fixed).
+    """F (n x n) of the linearised error dynamics ``ẋ = F x``, x = [δθ, δω(, δτ_b)] (Eq. 60, fixed).
 
     ``δθ̇ = −[ω×] δθ + δω`` (body-referenced error, q = q̂ ⊗ δq) and, from
     ``J ω̇ = −ω × (J ω + h_w) + τ`` with h_w a known input,
-    ``J δω̇ = ([(J ω + h_w)×] − [ω×] J) δω + (∂τ/∂δθ) δθ + (∂τ/∂m) δm``.
+    ``J δω̇ = ([(J ω + h_w)×] − [ω×] J) δω + (∂τ/∂δθ) δθ + δτ_b`` (n_state 9: torque bias).
     For a diagonal J and h_w = 0 the (4,5) entry is (J2 − J3) ω3 / J1 and the (4,6) entry
     (J2 − J3) ω2 / J1 (the paper prints / J2 for the latter).
 
     Attitude-dependent torques (a body vector turns as ``v(δθ) = v̂ + [v̂×] δθ``):
     gravity gradient ``τ = 3μ/r⁵ r × J r`` (r_body_m given):
     ``∂τ/∂δθ = 3μ/r⁵ ([r×] J − [(J r)×]) [r×]``; residual dipole ``τ = m × b``
-    (b_body_T and m_res_body_Am2 given): ``∂τ/∂δθ = [m×][b×]``, ``∂τ/∂m = −[b×]``.
+    (b_body_T and m_res_body_Am2 given): ``∂τ/∂δθ = [m×][b×]``.
     """
     w = np.asarray(w_body_radps, dtype=float)
     J = np.asarray(inertia_kgm2, dtype=float)
@@ -254,13 +257,11 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
         k = 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5
         R = skew(r)
         dtau += k * (R @ J - skew(J @ r)) @ R
-    if b_body_T is not None:
-        B = skew(np.asarray(b_body_T, dtype=float))
-        if m_res_body_Am2 is not None:
-            dtau += skew(np.asarray(m_res_body_Am2, dtype=float)) @ B
-        if n_state == 9:
-            F[3:6, 6:9] = -Jinv @ B
+    if b_body_T is not None and m_res_body_Am2 is not None:
+        dtau += skew(np.asarray(m_res_body_Am2, dtype=float)) @ skew(np.asarray(b_body_T, float))
     F[3:6, 0:3] = Jinv @ dtau
+    if n_state == 9:
+        F[3:6, 6:9] = Jinv
     return F
 
 
@@ -397,7 +398,9 @@ class MagMekf:
         self._Jinv = np.linalg.inv(J)
         self._Qc = np.diag([config.attitude_noise_rad_rts ** 2] * 3
                            + [config.rate_noise_radps2_rtHz ** 2] * 3
-                           + [config.residual_dipole_noise_Am2_rts ** 2] * (config.n_state - 6))
+                           + [config.torque_bias_noise_Nm_rts ** 2] * (config.n_state - 6))
+        self._m_res = (np.array(config.residual_dipole_Am2, dtype=float)
+                       if any(config.residual_dipole_Am2) else None)
         self.state: MagMekfState | None = None
 
     @property
@@ -426,7 +429,7 @@ class MagMekf:
         c = self.config
         return np.diag([c.initial_attitude_sigma_rad ** 2] * 3
                        + [c.initial_rate_sigma_radps ** 2] * 3
-                       + [c.residual_dipole_sigma_Am2 ** 2] * (c.n_state - 6))
+                       + [c.torque_bias_sigma_Nm ** 2] * (c.n_state - 6))
 
     def _require_state(self) -> MagMekfState:
         if self.state is None:
@@ -442,11 +445,11 @@ class MagMekf:
         torque_body_Nm: the known external torque (e.g. commanded rod dipole × model field),
         held over the interval; h_wheels_body_Nms: the wheel momentum, body axes (zero in
         coarse mode). r_eci_m (onboard position) adds the gravity-gradient torque, b_eci_T
-        (model field) the residual-dipole torque of the estimated dipole; both held over
-        the interval, both following the attitude. The estimate is integrated by RK4 and P
-        by Φ = exp(F dt) with Van Loan's Qd on each sub-step of at most
-        ``config.max_substep_s`` (paper Eqs 50-52, with the fixed Eq. 60), F evaluated at
-        the sub-step's mean rate.
+        (model field) the torque of the calibrated residual dipole; both held over the
+        interval, both following the attitude; the torque bias (if estimated) is added.
+        The estimate is integrated by RK4 and P by Φ = exp(F dt) with Van Loan's Qd on
+        each sub-step of at most ``config.max_substep_s`` (paper Eqs 50-52, with the
+        fixed Eq. 60), F evaluated at the sub-step's mean rate.
         """
         s = self._require_state()
         dt = float(t_s) - s.t_s
@@ -460,8 +463,10 @@ class MagMekf:
         step = dt / n
         q, w, P = s.q_eci_body, s.w_body_radps, s.P
         nx = self.config.n_state
-        m_res = s.m_res_body_Am2 if nx == 9 else None
+        m_res = self._m_res
         env = _env(r_eci_m, b_eci_T, m_res)
+        if nx == 9:
+            tau = tau + s.torque_bias_Nm
         for _ in range(n):
             q_next, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h, env)
             # F at the sub-step's mid rate: Φ is then second-order accurate in the step.
@@ -526,7 +531,7 @@ class MagMekf:
         s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dtheta)))
         s.w_body_radps = s.w_body_radps + dx[3:6]
         if nx == 9:
-            s.m_res_body_Am2 = s.m_res_body_Am2 + dx[6:9]
+            s.torque_bias_Nm = s.torque_bias_Nm + dx[6:9]
         s.P = 0.5 * (P + P.T)
         s.innovation = nu
         s.nis = float(nu @ np.linalg.solve(S, nu))

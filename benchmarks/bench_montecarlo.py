@@ -1,0 +1,74 @@
+"""Monte Carlo throughput and parallel efficiency.
+
+Run: .venv/bin/python benchmarks/bench_montecarlo.py [--runs 4] [--hours 3]
+
+Prints (1) the machine's own ceiling: wall time of one bare `mj_step` loop of the Prox-1 model
+alone vs two of them side by side in two processes (ideal: equal); (2) runs per minute of
+`scenarios/mc_detumble_v1.toml` (coarse detumble, flight software in the loop, no telemetry)
+with 1 and 2 local workers, and the parallel efficiency (2-worker speed-up / 2) against that
+ceiling. The machine is shared: repeat and quote medians.
+"""
+
+import argparse
+import multiprocessing as mp
+import time
+from pathlib import Path
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "mc_detumble_v1.toml"
+
+
+def _bare_loop(n_steps: int) -> float:
+    import mujoco
+
+    from bench.sim.plant import GravityConfig, Plant
+
+    plant = Plant(gravity=GravityConfig())
+    plant.reset_keyframe()
+    mujoco.set_mjcb_passive(None)
+    t0 = time.perf_counter()
+    mujoco.mj_step(plant.model, plant.data, nstep=n_steps)
+    return time.perf_counter() - t0
+
+
+def ceiling(n_steps: int) -> tuple[float, float]:
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(1) as pool:
+        one = pool.apply(_bare_loop, (n_steps,))
+    with ctx.Pool(2) as pool:
+        two = max(pool.map(_bare_loop, [n_steps, n_steps]))
+    return one, two
+
+
+def campaign(runs: int, workers: int, duration_s: float) -> float:
+    from bench.montecarlo.runner import run_campaign
+
+    t0 = time.perf_counter()
+    records, _ = run_campaign(str(SCENARIO), runs, 0, workers=workers, duration_s=duration_s)
+    wall = time.perf_counter() - t0
+    bad = [r for r in records if r.status == "error"]
+    if bad:
+        raise SystemExit(f"run {bad[0].index} raised: {bad[0].error}")
+    return wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=4, help="runs per campaign (even)")
+    parser.add_argument("--hours", type=float, default=3.0, help="simulated hours per run")
+    args = parser.parse_args()
+    one, two = ceiling(200_000)
+    ceiling_eff = one / two
+    print(f"bare mj_step, 200,000 steps: 1 process {one:.2f} s, 2 side by side {two:.2f} s "
+          f"-> machine ceiling {ceiling_eff:.1%} parallel efficiency")
+    duration = args.hours * 3600.0
+    w1 = campaign(args.runs, 1, duration)
+    w2 = campaign(args.runs, 2, duration)
+    eff = w1 / w2 / 2.0
+    print(f"{args.runs} runs of {args.hours:g} h ({SCENARIO.name}): 1 worker {w1:.1f} s "
+          f"({60 * args.runs / w1:.1f} runs/min), 2 workers {w2:.1f} s "
+          f"({60 * args.runs / w2:.1f} runs/min)")
+    print(f"parallel efficiency {eff:.1%}; against the machine's ceiling {eff / ceiling_eff:.1%}")
+
+
+if __name__ == "__main__":
+    main()
