@@ -26,3 +26,17 @@ def test_detumble_meets_adc2(name):
     # the flight software really went through DETUMBLE and on to COARSE_POINT
     changes = [message for _, name, message in result.events if name == "mode"]
     assert "DETUMBLE -> COARSE_POINT" in changes, changes
+
+
+@pytest.mark.slow
+def test_flight_rule_1_is_what_keeps_adc_3_2():
+    """Paper section V.B, flight rule 1: with the magnetometer sampled while the rods are
+    energised (their field at the sensor is tens of µT) the estimation error after one orbit
+    exceeds ADC-3.2's 20°; time-shared, the same FSW and truth meet it."""
+    values = {}
+    for name in ("coarse_flight_rule1_v1", "coarse_flight_rule1_shared_v1"):
+        path = SCENARIOS / f"{name}.toml"
+        result = Simulation(load_scenario(path), str(path)).run()
+        assert result.status == "passed", [(c.metric, c.value) for c in result.checks]
+        values[name] = result.checks[0].value
+    assert values["coarse_flight_rule1_v1"] > 2.0 * values["coarse_flight_rule1_shared_v1"]

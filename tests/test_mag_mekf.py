@@ -490,7 +490,7 @@ def test_environment_torque_jacobians_match_finite_differences():
     """∂τ/∂δθ of gravity gradient + a known residual dipole (the F block of
     `error_dynamics_matrix`) against central differences of `environment_torque` under
     q = q̂ ⊗ δq(δθ); the torques themselves against their closed forms (Eq. 5, m × b); the
-    torque-bias block is J⁻¹."""
+    torque-bias block is J⁻¹ and the dipole-error block −J⁻¹[b×]."""
     rng = np.random.default_rng(11)
     q0 = q_normalize(rng.normal(size=4))
     r_eci = A_ORBIT * random_unit(rng)
@@ -507,11 +507,13 @@ def test_environment_torque_jacobians_match_finite_differences():
          - environment_torque(q_mul(q0, q_from_rotvec(-eps * e)), INERTIA_FULL, r_eci, b_eci,
                               m_res)) / (2 * eps) for e in np.eye(3)])
     F = error_dynamics_matrix(W_TEST, INERTIA_FULL, H_WHEELS, r_body_m=r_b, b_body_T=b_b,
-                              m_res_body_Am2=m_res, n_state=9)
+                              m_res_body_Am2=m_res, n_state=12, torque_slice=slice(6, 9),
+                              dipole_slice=slice(9, 12))
     Jinv = np.linalg.inv(INERTIA_FULL)
     assert np.allclose(F[3:6, 0:3], Jinv @ d_theta, rtol=1e-6, atol=1e-14)
     assert np.allclose(F[3:6, 6:9], Jinv, rtol=1e-15, atol=0)
-    assert np.array_equal(F[6:9], np.zeros((3, 9)))
+    assert np.allclose(F[3:6, 9:12], -Jinv @ skew(b_b), rtol=1e-15, atol=0)  # ∂(m × b)/∂m
+    assert np.array_equal(F[6:12], np.zeros((6, 12)))
     assert np.allclose(F[:6, :6], error_dynamics_matrix(W_TEST, INERTIA_FULL, H_WHEELS)
                        + np.block([[np.zeros((3, 6))], [Jinv @ d_theta, np.zeros((3, 3))]]),
                        rtol=1e-6, atol=1e-14)
@@ -558,3 +560,41 @@ def test_torque_bias_states_absorb_an_unmodelled_constant_torque():
           f"{worst[9]:.3f}°")
     assert worst[9] < 0.05
     assert worst[6] > 0.5
+
+
+# --- (e) attitude (star-tracker) measurements ------------------------------------------------
+
+def test_attitude_update_converges_and_is_consistent():
+    """Star-tracker-like measurements of the truth tumble (DOP853, torque-free; the filter
+    told so: process noise ~0), 5 Hz with
+    15"/15"/70" white noise about the body axes: from a 2° start with zero rate the error
+    falls below 0.01° per axis, and the time-averaged attitude NEES (3 DOF) over the last
+    2,000 updates lies in [2, 4] around the 3 of a consistent filter (errors correlated over
+    the filter memory, cf. the magnetometer consistency test)."""
+    arcsec = math.pi / (180 * 3600)
+    sig = np.array([15.0, 15.0, 70.0]) * arcsec
+    R = np.diag(sig**2)
+    rng = np.random.default_rng(21)
+    dt = 0.2
+    ts = np.arange(0.0, 1200.0, dt)
+    sol = solve_ivp(_rhs, (0.0, ts[-1]), np.concatenate((Q0_TRUE, W0_TUMBLE)), method="DOP853",
+                    rtol=1e-11, atol=1e-13, t_eval=ts, args=(np.zeros(3),))
+    xs = sol.y.T
+    f = MagMekf(MagMekfConfig(initial_attitude_sigma_rad=math.radians(2.0),
+                              initial_rate_sigma_radps=math.radians(0.1),
+                              rate_noise_radps2_rtHz=1e-9, attitude_noise_rad_rts=1e-9),
+                 INERTIA)
+    q_init = q_mul(xs[0, :4], q_from_rotvec(np.radians([1.5, -1.0, 0.8])))
+    f.initialize(q_init, np.zeros(3), 0.0)
+    nees_k, err = [], []
+    for k, t in enumerate(ts):
+        q_true = xs[k, :4] / np.linalg.norm(xs[k, :4])
+        f.propagate(t)
+        f.update_attitude(t, q_mul(q_true, q_from_rotvec(rng.normal(0.0, sig))), R)
+        e = attitude_error_vector(f.state.q_eci_body, q_true)
+        nees_k.append(float(e @ np.linalg.solve(f.state.P[:3, :3], e)))
+        err.append(np.abs(np.degrees(e)))
+    err = np.array(err)
+    assert err[-1000:].max() < 0.01
+    assert 2.0 <= np.mean(nees_k[-2000:]) <= 4.0
+    assert f.state.n_rejected == 0

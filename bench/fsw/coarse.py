@@ -10,12 +10,12 @@ taken at the end of the cycle, and propagates through the actuation window. With
 `time_sharing = false` the rods stay on the whole cycle and every reading is used.
 
 Modes. DETUMBLE: B-dot on consecutive clean readings. The rate used for the mode logic is
-|w_perp| from the same two readings (Eq. 68 corrected, `rate_from_two_field_samples`),
-low-pass filtered. DETUMBLE -> COARSE_POINT when it stays below `point_rate_deg_s` for
-`dwell_s`; back to DETUMBLE (hysteresis) when it exceeds `detumble_rate_deg_s`.
-COARSE_POINT: PD on the quaternion error to the onboard LVLH (Eqs 16, 21-22 gains, 61-63
-quaternion form) once the filter's attitude sigma is below `point_sigma_deg`; until then it
-keeps damping with B-dot.
+|w_perp| from the same two readings (Eq. 68 corrected, `rate_from_two_field_samples`);
+in COARSE_POINT the filter's |w| once it runs; low-pass filtered. DETUMBLE -> COARSE_POINT when it
+stays below `point_rate_deg_s` for `dwell_s`; back to DETUMBLE (hysteresis) when it
+exceeds `detumble_rate_deg_s`. COARSE_POINT: PD on the quaternion error to the onboard
+LVLH (quaternion form, Eqs 61-63) once the filter's attitude sigma is below
+`point_sigma_deg`; until then it keeps damping with B-dot.
 
 The MEKF starts when the detumble has brought the rate below `point_rate_deg_s` (the
 start of the dwell), from the last two clean readings (rate from Eq. 68, attitude unknown:
@@ -42,6 +42,7 @@ from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
+from bench.fsw.estimation.message import estimate_message
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
 from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
 from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
@@ -143,6 +144,7 @@ class CoarseAdcs:
         self.torque_est = np.zeros(3)
         self.gains = None  # designed at the first GPS fix (needs the orbit rate)
         self.filter_start_s = math.inf
+        self.filter_restarts = 0
         self.k_bdot = None
 
     def command_mode(self, mode: str) -> None:
@@ -194,6 +196,7 @@ class CoarseAdcs:
                     self._design(self.nav.r_eci_m, self.nav.v_eci_mps)
         clean = self._clean_readings(meas, t)
         rate_perp = float("nan")
+        st = self.mekf.state
         for m in clean:
             self.prev, self.last = self.last, _Clean(m.t_s, np.asarray(m.b_sensor_T, float))
             if self.prev is not None:
@@ -201,6 +204,11 @@ class CoarseAdcs:
                 rate_perp = float(np.linalg.norm(rate_from_two_field_samples(
                     self.prev.b_body_T, self.last.b_body_T, dt)))
             self._filter(m)
+        # The mode logic's rate in COARSE_POINT: the filter's (two-sample rates are corrupted
+        # by rod contamination when flight rule 1 is off); in DETUMBLE |w_perp| from two
+        # readings.
+        if self.modes.mode == "COARSE_POINT" and st is not None and self.mekf.state is not None:
+            rate_perp = float(np.linalg.norm(self.mekf.state.w_body_radps))
         self._update_mode(t, rate_perp)
         if self.mekf.state is not None:  # to the start of this cycle
             self._propagate(t)
@@ -220,8 +228,18 @@ class CoarseAdcs:
                                              self.last.t_s - self.prev.t_s)
             self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
             self.filter_start_s = m.t_s
-        self._propagate(m.t_s, r, b_model)
-        self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
+        try:  # a diverging filter overflows on its way to NaN: detected below, no warning
+            with np.errstate(over="ignore", invalid="ignore"):
+                self._propagate(m.t_s, r, b_model)
+                self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
+            st = self.mekf.state
+            ok = (np.all(np.isfinite(st.q_eci_body)) and np.all(np.isfinite(st.P))
+                  and np.all(np.isfinite(st.w_body_radps)))
+        except (ValueError, np.linalg.LinAlgError):
+            ok = False
+        if not ok:  # diverged: restart from the next two readings
+            self.mekf.state = None
+            self.filter_restarts += 1
 
     def _propagate(self, t: float, r=None, b_model=None) -> None:
         """Filter to t with the known torques: the rods' (commanded, duty-averaged), gravity
@@ -270,14 +288,4 @@ class CoarseAdcs:
         return self.c.actuation_s / self.T if self.c.time_sharing else 1.0
 
     def _estimate(self, t: float) -> Estimate | None:
-        st = self.mekf.state
-        if st is None:
-            return None
-        sd = np.sqrt(np.diag(st.P))
-        r_ecef = v_ecef = None
-        if self.nav.initialised:
-            r, v = self.nav.state_at(t)
-            r_ecef, v_ecef = self.nav.to_ecef(t, r, v)
-        return Estimate(q_eci_body=st.q_eci_body.copy(), w_body_radps=st.w_body_radps.copy(),
-                        sigma_att_rad=sd[:3], sigma_w_radps=sd[3:6], nis=st.nis,
-                        r_ecef_m=r_ecef, v_ecef_mps=v_ecef)
+        return estimate_message(self.mekf.state, self.nav, t)

@@ -26,11 +26,15 @@ from bench.fsw.messages import (
 
 @dataclass(frozen=True)
 class FswContext:
-    """What the flight software knows before launch: its clock's start and its cycle."""
+    """What the flight software knows before launch: its clock's start, its cycle and the
+    design values of the spacecraft (inertia, sensor mounts)."""
 
     epoch_utc_iso: str  # UTC of onboard time 0
     fsw_period_s: float
     inertia_kgm2: np.ndarray  # the onboard (design) inertia, 3x3, body axes
+    # nominal star-tracker mount: q_body_sensor (scalar first), from the design drawings
+    q_body_star_tracker: np.ndarray = field(
+        default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
 
 
 @dataclass(frozen=True)

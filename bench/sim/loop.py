@@ -26,8 +26,10 @@ from bench.astro.frames import R_eci_lvlh
 from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate, q_to_R
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
+from bench.hardware.common import site_mount
 from bench.scenario.fields import parse_table
 from bench.scenario.schema import SENSOR_NAMES, Scenario
+from bench.sim import names
 from bench.sim.build import build_plant, gravity_config, inertia_matrix
 from bench.sim.devices import build_devices
 from bench.sim.environment_stage import EnvironmentStage
@@ -101,7 +103,9 @@ class Simulation:
         config = parse_table(config_cls, s.fsw.config, file, "fsw.config") if config_cls else None
         context = FswContext(epoch_utc_iso=s.time.epoch_utc, fsw_period_s=s.rates.fsw_period_s,
                              inertia_kgm2=inertia_matrix(s.spacecraft.inertia_kgm2)
-                             if fsw_inertia_kgm2 is None else np.asarray(fsw_inertia_kgm2))
+                             if fsw_inertia_kgm2 is None else np.asarray(fsw_inertia_kgm2),
+                             q_body_star_tracker=site_mount(self.plant.model,
+                                                            names.STAR_TRACKER_SITE).q_body_sensor)
         self.fsw = fsw_cls(config, context)
         self.env = s.environment
         self.commands = Commands()
@@ -189,7 +193,11 @@ class Simulation:
         meas = Measurements(time_s=t_s, **{n: tuple(v) for n, v in self._inbox.items()})
         for v in self._inbox.values():
             v.clear()
-        self.commands = c = self.fsw.step(meas)
+        try:
+            self.commands = c = self.fsw.step(meas)
+        except Exception as exc:  # the flight code under test failed: end the run, say why
+            raise Abort(f"flight software raised {type(exc).__name__} at t = {t_s:g} s: "
+                        f"{exc}") from exc
         if c.mode != self.mode:
             self._log_event(t_s, "INFO", "mode", f"{self.mode} -> {c.mode}")
             self.mode = c.mode

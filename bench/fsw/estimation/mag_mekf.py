@@ -107,11 +107,20 @@ class MagMekfConfig:
         a mean of 10 over 6 samples (χ²₁₈ > 60, probability 2e-6 for a consistent filter),
         only acts on a filter that has locked onto a wrong attitude. ``math.inf`` disables it.
     max_substep_s: longest integration / covariance sub-step of `MagMekf.propagate`, s.
+    gate_nis: an update whose NIS exceeds this is not applied (counted in
+        ``state.n_rejected``; it still feeds the divergence guard). 1000 is far outside any
+        χ²₃ value of a working filter (P(χ²₃ > 1000) ~ 1e-216) yet passes the large
+        innovations of a lost-in-space start, whose S carries the linearisation noise.
     residual_dipole_Am2: the spacecraft's residual dipole as calibrated on ground, body
         axes: its torque m × b is modelled in the propagation (not estimated).
     torque_bias_sigma_Nm: P0 sigma of a body-fixed torque bias, N m; > 0 adds it as states
         7-9 (constant plus a random walk of spectral density ``torque_bias_noise_Nm_rts``²,
         N m/√s). 0 (default): not estimated.
+    dipole_error_sigma_Am2: P0 sigma of the residual dipole's calibration error, > 0 adds it
+        as three more states (after the torque bias if both; A m², random walk
+        ``dipole_error_noise_Am2_rts``); its torque m × b follows the field. Observable
+        with a star tracker; with the magnetometer alone such states absorbed other errors
+        in the loop (docs/estimation.md).
     """
 
     mag_noise_T: float = 100e-9
@@ -127,6 +136,9 @@ class MagMekfConfig:
     residual_dipole_Am2: tuple[float, float, float] = (0.0, 0.0, 0.0)
     torque_bias_sigma_Nm: float = 0.0
     torque_bias_noise_Nm_rts: float = 1e-8
+    dipole_error_sigma_Am2: float = 0.0
+    dipole_error_noise_Am2_rts: float = 1e-6
+    gate_nis: float = 1000.0
 
     def __post_init__(self):
         for name in ("mag_noise_T", "initial_attitude_sigma_rad", "initial_rate_sigma_radps",
@@ -135,7 +147,8 @@ class MagMekfConfig:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value > 0")
         for name in ("rate_noise_radps2_rtHz", "attitude_noise_rad_rts",
-                     "torque_bias_sigma_Nm", "torque_bias_noise_Nm_rts"):
+                     "torque_bias_sigma_Nm", "torque_bias_noise_Nm_rts",
+                     "dipole_error_sigma_Am2", "dipole_error_noise_Am2_rts"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value >= 0")
@@ -149,7 +162,19 @@ class MagMekfConfig:
     @property
     def n_state(self) -> int:
         """6 ([δθ, δω]) or 9 ([δθ, δω, δτ_b]) with the torque bias estimated."""
-        return 9 if self.torque_bias_sigma_Nm > 0.0 else 6
+        return 6 + 3 * (self.torque_bias_sigma_Nm > 0.0) + 3 * (self.dipole_error_sigma_Am2 > 0.0)
+
+    @property
+    def torque_slice(self) -> slice | None:
+        """Where the torque-bias states sit in the error state (None: not estimated)."""
+        return slice(6, 9) if self.torque_bias_sigma_Nm > 0.0 else None
+
+    @property
+    def dipole_slice(self) -> slice | None:
+        """Where the dipole-error states sit in the error state (None: not estimated)."""
+        if not self.dipole_error_sigma_Am2 > 0.0:
+            return None
+        return slice(9, 12) if self.torque_bias_sigma_Nm > 0.0 else slice(6, 9)
 
 
 @dataclass
@@ -161,11 +186,14 @@ class MagMekfState:
     P: covariance of the error state [δθ (rad), δω (rad/s)(, δτ_b (N m))], body axes, 6x6
         or 9x9.
     torque_bias_Nm: torque bias estimate, body axes (zero when not estimated).
+    dipole_error_Am2: estimated error of the calibrated residual dipole (zero when not
+        estimated).
     t_s: onboard time of the estimate.
     innovation: last measurement innovation ν (T, or dimensionless with normalize_field).
     nis: last normalised innovation squared νᵀ S⁻¹ ν (nan before the first update).
     recent_nis: the NIS of the last ``config.reset_window`` updates (divergence guard).
     n_covariance_resets: how many times the divergence guard reset P to P0.
+    n_rejected: updates not applied by the innovation gate.
     """
 
     q_eci_body: np.ndarray
@@ -176,7 +204,9 @@ class MagMekfState:
     nis: float = math.nan
     recent_nis: list[float] = field(default_factory=list)
     n_covariance_resets: int = 0
+    n_rejected: int = 0
     torque_bias_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    dipole_error_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -228,12 +258,14 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
                           r_body_m: np.ndarray | None = None,
                           b_body_T: np.ndarray | None = None,
                           m_res_body_Am2: np.ndarray | None = None,
-                          n_state: int = 6) -> np.ndarray:
+                          n_state: int = 6, torque_slice: slice | None = None,
+                          dipole_slice: slice | None = None) -> np.ndarray:
     """F (n x n) of the linearised error dynamics ``ẋ = F x``, x = [δθ, δω(, δτ_b)] (Eq. 60, fixed).
 
     ``δθ̇ = −[ω×] δθ + δω`` (body-referenced error, q = q̂ ⊗ δq) and, from
     ``J ω̇ = −ω × (J ω + h_w) + τ`` with h_w a known input,
-    ``J δω̇ = ([(J ω + h_w)×] − [ω×] J) δω + (∂τ/∂δθ) δθ + δτ_b`` (n_state 9: torque bias).
+    ``J δω̇ = ([(J ω + h_w)×] − [ω×] J) δω + (∂τ/∂δθ) δθ + δτ_b`` (n_state 9: torque bias;
+    and/or a dipole error δm at ``dipole_slice``: ``− [b×] δm``).
     For a diagonal J and h_w = 0 the (4,5) entry is (J2 − J3) ω3 / J1 and the (4,6) entry
     (J2 − J3) ω2 / J1 (the paper prints / J2 for the latter).
 
@@ -260,8 +292,10 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
     if b_body_T is not None and m_res_body_Am2 is not None:
         dtau += skew(np.asarray(m_res_body_Am2, dtype=float)) @ skew(np.asarray(b_body_T, float))
     F[3:6, 0:3] = Jinv @ dtau
-    if n_state == 9:
-        F[3:6, 6:9] = Jinv
+    if torque_slice is not None:
+        F[3:6, torque_slice] = Jinv
+    if dipole_slice is not None and b_body_T is not None:  # τ = m × b: ∂τ/∂m = −[b×]
+        F[3:6, dipole_slice] = -Jinv @ skew(np.asarray(b_body_T, dtype=float))
     return F
 
 
@@ -398,7 +432,10 @@ class MagMekf:
         self._Jinv = np.linalg.inv(J)
         self._Qc = np.diag([config.attitude_noise_rad_rts ** 2] * 3
                            + [config.rate_noise_radps2_rtHz ** 2] * 3
-                           + [config.torque_bias_noise_Nm_rts ** 2] * (config.n_state - 6))
+                           + [config.torque_bias_noise_Nm_rts ** 2]
+                           * (3 if config.torque_slice else 0)
+                           + [config.dipole_error_noise_Am2_rts ** 2]
+                           * (3 if config.dipole_slice else 0))
         self._m_res = (np.array(config.residual_dipole_Am2, dtype=float)
                        if any(config.residual_dipole_Am2) else None)
         self.state: MagMekfState | None = None
@@ -429,7 +466,8 @@ class MagMekf:
         c = self.config
         return np.diag([c.initial_attitude_sigma_rad ** 2] * 3
                        + [c.initial_rate_sigma_radps ** 2] * 3
-                       + [c.torque_bias_sigma_Nm ** 2] * (c.n_state - 6))
+                       + [c.torque_bias_sigma_Nm ** 2] * (3 if c.torque_slice else 0)
+                       + [c.dipole_error_sigma_Am2 ** 2] * (3 if c.dipole_slice else 0))
 
     def _require_state(self) -> MagMekfState:
         if self.state is None:
@@ -463,9 +501,12 @@ class MagMekf:
         step = dt / n
         q, w, P = s.q_eci_body, s.w_body_radps, s.P
         nx = self.config.n_state
+        ts_, ds_ = self.config.torque_slice, self.config.dipole_slice
         m_res = self._m_res
+        if ds_ is not None:
+            m_res = (np.zeros(3) if m_res is None else m_res) + s.dipole_error_Am2
         env = _env(r_eci_m, b_eci_T, m_res)
-        if nx == 9:
+        if ts_ is not None:
             tau = tau + s.torque_bias_Nm
         for _ in range(n):
             q_next, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h, env)
@@ -475,7 +516,7 @@ class MagMekf:
                 0.5 * (w + w_next), self._J, h, self._Jinv,
                 r_body_m=None if r_eci_m is None else q_rotate(qc, r_eci_m),
                 b_body_T=None if b_eci_T is None else q_rotate(qc, b_eci_T),
-                m_res_body_Am2=m_res, n_state=nx)
+                m_res_body_Am2=m_res, n_state=nx, torque_slice=ts_, dipole_slice=ds_)
             Phi, Qd = discretize(F, self._Qc, step)
             P = Phi @ P @ Phi.T + Qd
             q, w = q_next, w_next
@@ -514,34 +555,69 @@ class MagMekf:
         else:
             z, h_pred, r = b_meas, b_pred, c.mag_noise_T ** 2
         nu = z - h_pred
-        nx = c.n_state
-        H = measurement_jacobian(h_pred, nx)
-        P = s.P
-        PHt = P @ H.T
-        S = H @ PHt + r * np.eye(3)
+        H = measurement_jacobian(h_pred, c.n_state)
+        S = H @ s.P @ H.T + r * np.eye(3)
         if c.linearization_noise:
-            S = S + linearization_noise(h_pred, P[0:3, 0:3])
-        K = np.linalg.solve(S, PHt.T).T  # S symmetric: K = P Hᵀ S⁻¹
+            S = S + linearization_noise(h_pred, s.P[0:3, 0:3])
+        return self._correct(nu, H, S, r * np.eye(3))
+
+    def update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,
+                        R_body_rad2: np.ndarray) -> np.ndarray:
+        """Correct with a measured attitude (e.g. a star tracker's, mapped to the body); return
+        the innovation, the measured error rotation ``ν = log(q̂⁻¹ ⊗ q_meas)`` (rad, body).
+
+        H = [I 0] on [δθ, δω]; R_body_rad2 is the measurement's 3x3 covariance in body axes.
+        """
+        s = self._require_state()
+        if abs(float(t_s) - s.t_s) > 1e-6:
+            raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
+                             "propagate() first")
+        nu = q_to_rotvec(q_mul(q_conj(s.q_eci_body), np.asarray(q_meas_eci_body, float)))
+        H = np.zeros((3, self.config.n_state))
+        H[:, 0:3] = np.eye(3)
+        R = np.asarray(R_body_rad2, dtype=float)
+        return self._correct(nu, H, s.P[0:3, 0:3] + R, R)
+
+    def _correct(self, nu: np.ndarray, H: np.ndarray, S: np.ndarray, R: np.ndarray
+                 ) -> np.ndarray:
+        """Gate, Kalman gain (Eq. 53), Joseph covariance, multiplicative reset, guard."""
+        s, c = self.state, self.config
+        nx = c.n_state
+        P = s.P
+        nis = float(nu @ np.linalg.solve(S, nu))
+        if nis > c.gate_nis:  # an outlier (e.g. a reading with the rods on): not applied
+            s.innovation, s.nis = nu, nis
+            s.n_rejected += 1
+            self._guard(nis)
+            return nu.copy()
+        K = np.linalg.solve(S, H @ P).T  # S symmetric: K = P Hᵀ S⁻¹
         dx = K @ nu
         IKH = np.eye(nx) - K @ H
-        P = IKH @ P @ IKH.T + r * (K @ K.T)
+        P = IKH @ P @ IKH.T + K @ R @ K.T
         dtheta = dx[0:3]
         G = reset_jacobian(dtheta, nx)
         P = G @ P @ G.T
         s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dtheta)))
         s.w_body_radps = s.w_body_radps + dx[3:6]
-        if nx == 9:
-            s.torque_bias_Nm = s.torque_bias_Nm + dx[6:9]
+        if c.torque_slice is not None:
+            s.torque_bias_Nm = s.torque_bias_Nm + dx[c.torque_slice]
+        if c.dipole_slice is not None:
+            s.dipole_error_Am2 = s.dipole_error_Am2 + dx[c.dipole_slice]
         s.P = 0.5 * (P + P.T)
-        s.innovation = nu
-        s.nis = float(nu @ np.linalg.solve(S, nu))
-        s.recent_nis = (s.recent_nis + [s.nis])[-c.reset_window:]
+        s.innovation, s.nis = nu, nis
+        self._guard(nis)
+        return nu.copy()
+
+    def _guard(self, nis: float) -> None:
+        """Divergence guard: P back to P0 when the recent NIS (gated updates included) says
+        the filter is locked onto a wrong attitude."""
+        s, c = self.state, self.config
+        s.recent_nis = (s.recent_nis + [nis])[-c.reset_window:]
         if (len(s.recent_nis) == c.reset_window
                 and sum(s.recent_nis) / c.reset_window > c.reset_nis_mean):
             s.P = self.initial_covariance()
             s.recent_nis = []
             s.n_covariance_resets += 1
-        return nu.copy()
 
 
 def reset_jacobian(dtheta_rad: np.ndarray, n_state: int = 6) -> np.ndarray:

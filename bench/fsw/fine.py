@@ -1,0 +1,207 @@
+"""Fine ADCS flight software: star-tracker MEKF with the wheel dynamics, quaternion PD on the
+reaction wheels to the LVLH (nadir) attitude, and momentum dumping with the torque rods
+(paper sections III.A, V.C-D; docs/fsw.md).
+
+Determination. The MEKF of `estimation.mag_mekf` (state [δθ, δω] plus three torque-bias and
+three dipole-error states, full quaternion outside, Eqs 50-69 completed) with the star
+tracker as measurement: the tracker's GCRF quaternion of its own frame, mapped to the body
+through the nominal mount, gives the attitude error ``δθ_meas = log(q̂⁻¹ ⊗ q_meas)`` with H
+= [I 0] and R the tracker's noise (15", 15", 70" 1σ about its x, y, z, Table IV) rotated
+into body axes. The propagation knows the wheels' reaction on the bus — the commanded motor
+torque minus the wheel friction, estimated as the command minus the momentum change the
+tachometers measure (low-passed) —, the measured wheel momentum, the rods' torque, gravity
+gradient and the calibrated residual dipole; the torque-bias states (aerodynamic torque,
+nearly constant in the body while LVLH is held) and the dipole-error states (the
+calibration's error, whose torque turns with the field) absorb the rest, learnt while the
+tracker is valid. No gyro (the paper's design): the rate is estimated, and a tracker outage
+(sun or Earth in its exclusion cone) is flown through by propagating. Without the friction
+term a few minutes of outage let the estimate drift by tens of degrees while the wheels
+coasted down (measured on fine_nadir_v1).
+
+Control. ``u = −Kp 2 sgn(q_e0) q_e,vec − Kd (ω̂ − ω_LVLH)`` (Eqs 61-63) with the paper's
+gains (`gains.design_pd_gains`, Eqs 19-35 corrected: a three-axis torque is what the wheels
+give), plus the gyroscopic term ω̂ × h_w so the wheels' momentum does not couple the axes
+(Eqs 70-72). The wheel command is the reaction: τ_motor = −u, limited per wheel to its
+maximum torque (the driver also stops a wheel at its speed limit).
+
+Momentum management (flight rule 2). When |h_w| exceeds ``dump_start_fraction`` of the
+capacity the rods apply m = k (h_w × B)/|B|² (saturated, direction kept) until it falls below
+``dump_stop_fraction``; the torque m × B = −k h_w⊥ removes the stored momentum while the
+wheels keep pointing. B is the onboard model field rotated by the star-tracker attitude, so
+the magnetometer is not needed and flight rule 1 does not constrain the dump.
+
+Onboard frame: the GPS navigator's and the LVLH reference's inertial frame is GCRF through
+IAU 2006/2000A by default (``onboard_frame = "iau2006"``), the star tracker's own frame. With
+the paper's GMST-only model (``"gmst"``) the LVLH reference sits in a frame ~0.36° (the
+precession since J2000) from the tracker's, and that shows in the pointing error: the
+cost of the paper's onboard frame model.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.astro.constants import MU_EARTH_M3PS2
+from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
+from bench.astro.quaternion import R_to_q, q_conj, q_mul, q_rotate, q_to_R
+from bench.astro.time import Epoch
+from bench.fsw.control.bdot import saturate_per_axis
+from bench.fsw.control.gains import design_pd_gains
+from bench.fsw.control.pd import pd_torque
+from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
+from bench.fsw.estimation.message import estimate_message
+from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
+from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
+from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
+
+ARCSEC = math.pi / (180.0 * 3600.0)
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class Config:
+    """[fsw.config] of a fine scenario (keys in file units)."""
+
+    star_tracker_sigma_arcsec: tuple[float, float, float] = (15.0, 15.0, 70.0)  # Table IV
+    wheel_max_torque_Nm: float = 3e-3  # Table X: >= 2.96 mN m
+    wheel_capacity_Nms: float = 0.1  # Table X
+    wheel_spin_inertia_kgm2: float = 1.5915e-4  # model card: 0.1 N m s at 6000 rpm
+    disturbance_torque_Nm: float = 66.7e-6  # gain design: Table IX worst-case sum
+    allowed_error_deg: float = 3.0  # gain design: ADC-4
+    friction_filter_s: float = 10.0  # low-pass time constant of the friction estimate
+    dump_start_fraction: float = 0.5
+    dump_stop_fraction: float = 0.1
+    dump_gain_per_s: float = 5e-3  # k of m = k (h x B)/|B|^2
+    m_max_Am2: float = 10.0
+    actuation_s: float = 0.6
+    residual_dipole_Am2: tuple[float, float, float] = (0.5, 0.5, 0.5)  # ground calibration
+    filter_torque_noise_Nm: float = 5e-6  # unmodelled torque behind the rate process noise
+    # Torque-bias states (aerodynamic torque): learnt while the tracker is valid, they carry
+    # the propagation through its outages
+    torque_bias_sigma_Nm: float = 1e-5
+    torque_bias_noise_Nm_rts: float = 1e-8
+    # and states for the residual dipole's calibration error (P0 sigma, A m^2)
+    dipole_error_sigma_Am2: float = 0.3
+    onboard_field_model: str = "WMM2020"
+    onboard_field_degree: int = 8
+    onboard_frame: str = "iau2006"  # GCRF like the star tracker; "gmst": the paper's model
+
+    def __post_init__(self):
+        if not 0.0 < self.dump_stop_fraction < self.dump_start_fraction <= 1.0:
+            raise ValueError("need 0 < dump_stop_fraction < dump_start_fraction <= 1")
+
+
+class FineAdcs:
+    """The fine flight software (docs/fsw.md): `step(Measurements) -> Commands`."""
+
+    Config = Config
+
+    def __init__(self, config: Config | None, context: FswContext):
+        c = config or Config()
+        self.c = c
+        self.T = context.fsw_period_s
+        self.J = np.asarray(context.inertia_kgm2, dtype=float)
+        self.q_body_st = np.asarray(context.q_body_star_tracker, dtype=float)
+        epoch = Epoch.from_iso(context.epoch_utc_iso)
+        self.nav = GpsNavigator(GpsNavConfig(frame=c.onboard_frame), epoch)
+        self.field = OnboardField(OnboardFieldConfig(c.onboard_field_model,
+                                                     c.onboard_field_degree,
+                                                     c.onboard_frame), epoch)
+        rate_noise = c.filter_torque_noise_Nm / float(np.max(np.diag(self.J)))
+        self.mekf = MagMekf(MagMekfConfig(rate_noise_radps2_rtHz=rate_noise,
+                                          initial_attitude_sigma_rad=1.0 * DEG,
+                                          initial_rate_sigma_radps=0.1 * DEG,
+                                          residual_dipole_Am2=c.residual_dipole_Am2,
+                                          torque_bias_sigma_Nm=c.torque_bias_sigma_Nm,
+                                          torque_bias_noise_Nm_rts=c.torque_bias_noise_Nm_rts,
+                                          dipole_error_sigma_Am2=c.dipole_error_sigma_Am2),
+                            self.J)
+        R_bs = q_to_R(self.q_body_st)
+        sig = np.asarray(c.star_tracker_sigma_arcsec) * ARCSEC
+        self.R_st_body = R_bs @ np.diag(sig ** 2) @ R_bs.T
+        self.h_w = np.zeros(3)
+        self.wheel_cmd = np.zeros(3)  # motor torque held over the current cycle
+        self.friction_Nm = np.zeros(3)  # estimated wheel friction (motor cmd - dh/dt)
+        self._tach_prev = None
+        self.torque_est = np.zeros(3)  # known torque on the bus over the current cycle
+        self.gains = None
+        self.dumping = False
+        self.mode = "FINE_POINT"
+
+    def command_mode(self, mode: str) -> None:
+        self.mode = mode
+
+    def step(self, meas: Measurements) -> Commands:
+        t = meas.time_s
+        for fix in meas.gps:
+            if fix.valid:
+                self.nav.update(fix.t_s, fix.r_ecef_m, fix.v_ecef_mps)
+                if self.gains is None:
+                    n = math.sqrt(MU_EARTH_M3PS2 / float(np.linalg.norm(self.nav.r_eci_m)) ** 3)
+                    self.gains = design_pd_gains(self.J, n, self.c.disturbance_torque_Nm,
+                                                 self.c.allowed_error_deg * DEG)
+        if meas.wheel_tach:
+            tach = meas.wheel_tach[-1]
+            h = self.c.wheel_spin_inertia_kgm2 * np.asarray(tach.speed_radps, float)
+            if self._tach_prev is not None and tach.t_s > self._tach_prev[0]:
+                hdot = (h - self._tach_prev[1]) / (tach.t_s - self._tach_prev[0])
+                # friction = command held over the interval - measured momentum change
+                a = min(1.0, self.T / self.c.friction_filter_s)
+                self.friction_Nm += a * (self.wheel_cmd - hdot - self.friction_Nm)
+            self._tach_prev = (tach.t_s, h)
+            self.h_w = h
+        for st in meas.star_tracker:
+            if not st.valid:
+                continue
+            q_meas = q_mul(np.asarray(st.q_eci_sensor, float), q_conj(self.q_body_st))
+            if self.mekf.state is None:
+                self.mekf.initialize(q_meas, np.zeros(3), st.t_s)
+                self.mekf.state.P[3:6, 3:6] = np.eye(3) * (0.5 * DEG) ** 2  # rate unknown
+                continue
+            self._propagate(st.t_s)
+            self.mekf.update_attitude(st.t_s, q_meas, self.R_st_body)
+        if self.mekf.state is not None:
+            self._propagate(t)
+        return self._control(t)
+
+    def _propagate(self, t: float) -> None:
+        if not self.nav.initialised or self.mekf.state is None:
+            return
+        r, _ = self.nav.state_at(t)
+        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r,
+                            b_eci_T=self.field.b_eci_T(t, r))
+
+    def _control(self, t: float) -> Commands:
+        c, st = self.c, self.mekf.state
+        wheel_cmd, dipole, ideal = np.zeros(3), np.zeros(3), None
+        if st is not None and self.nav.initialised and self.gains is not None:
+            r, v = self.nav.state_at(t)
+            q_ref = R_to_q(R_eci_lvlh(r, v))
+            w_ref = w_lvlh_eci_eci_radps(r, v)
+            ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
+                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+            u = ideal + np.cross(st.w_body_radps, self.h_w)
+            wheel_cmd = np.clip(-u, -c.wheel_max_torque_Nm, c.wheel_max_torque_Nm)
+            h_norm = float(np.linalg.norm(self.h_w))
+            cap = c.wheel_capacity_Nms
+            self.dumping = h_norm > c.dump_start_fraction * cap or \
+                (self.dumping and h_norm > c.dump_stop_fraction * cap)
+            b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
+            m_ff = -np.asarray(c.residual_dipole_Am2) / (c.actuation_s / self.T)
+            if self.dumping:
+                m_dump = c.dump_gain_per_s * np.cross(self.h_w, b_body) / float(b_body @ b_body)
+                m_dump = m_dump / (c.actuation_s / self.T)
+            else:
+                m_dump = np.zeros(3)
+            dipole = saturate_per_axis(m_dump + m_ff, c.m_max_Am2)
+            # on the bus: the reaction of the wheels' momentum change (motor minus friction)
+            self.torque_est = -(wheel_cmd - self.friction_Nm) + \
+                np.cross(dipole, b_body) * (c.actuation_s / self.T)
+        self.wheel_cmd = wheel_cmd
+        return Commands(dipole_body_Am2=dipole, rod_on_s=c.actuation_s, wheel_torque_Nm=wheel_cmd,
+                        mode=("DESAT" if self.dumping else self.mode),
+                        estimate=self._estimate(t), ideal_torque_body_Nm=ideal)
+
+    def _estimate(self, t: float) -> Estimate | None:
+        return estimate_message(self.mekf.state, self.nav, t)
