@@ -143,3 +143,28 @@ def test_pd_is_sign_invariant_and_acts_on_rate_relative_to_the_reference():
     assert np.allclose(u1, u2, rtol=1e-14, atol=0)
     w_ref_body = q_rotate(np.array([q_ref[0], *-q_ref[1:]]), w_ref_eci)
     assert np.allclose(pd_torque(q_ref, q_ref, w_ref_body, w_ref_eci, KP, KD), 0.0, atol=1e-20)
+
+
+def test_momentum_dump_reduces_the_stored_momentum_in_a_constant_field():
+    """Cross-product law (e.g. Sidi, Spacecraft Dynamics and Control, 1997, momentum
+    dumping): with B constant the rod torque m × B = −k h⊥, so when the wheels absorb it
+    dh/dt = −k h⊥: |h| never grows, the component across B decays as (1 − k dt)^n (exp(−k t))
+    and the one along B is untouched (the law cannot act on it)."""
+    from bench.fsw.fine import momentum_dump_dipole
+
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        b = rng.normal(size=3) * 25e-6
+        h0 = rng.normal(size=3) * 0.03
+        k, dt, h = 2e-3, 1.0, h0.copy()
+        norms = [np.linalg.norm(h)]
+        for _ in range(2000):
+            tau = np.cross(momentum_dump_dipole(h, b, k), b)  # torque on the bus
+            h = h + tau * dt  # the wheels take the torque: their momentum follows
+            norms.append(np.linalg.norm(h))
+        assert np.all(np.diff(norms) <= 1e-15)
+        bh = b / np.linalg.norm(b)
+        perp0, perp = h0 - (h0 @ bh) * bh, h - (h @ bh) * bh
+        assert np.linalg.norm(perp) == pytest.approx(np.linalg.norm(perp0) * (1 - k * dt) ** 2000,
+                                                     rel=1e-9)
+        assert h @ bh == pytest.approx(h0 @ bh, rel=1e-12)

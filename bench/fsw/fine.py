@@ -21,8 +21,10 @@ coasted down (measured on fine_nadir_v1).
 Control. ``u = −Kp 2 sgn(q_e0) q_e,vec − Kd (ω̂ − ω_LVLH)`` (Eqs 61-63) with the paper's
 gains (`gains.design_pd_gains`, Eqs 19-35 corrected: a three-axis torque is what the wheels
 give), plus the gyroscopic term ω̂ × h_w so the wheels' momentum does not couple the axes
-(Eqs 70-72). The wheel command is the reaction: τ_motor = −u, limited per wheel to its
-maximum torque (the driver also stops a wheel at its speed limit).
+(Eqs 70-72). The wheel command is the reaction, τ_motor = τ_mag − u, with τ_mag the known
+magnetic torque (rods plus the calibrated residual dipole: the dump's torque while dumping)
+taken by the wheels too, limited per wheel to its maximum torque (the driver also stops a
+wheel at its speed limit).
 
 Momentum management (flight rule 2). When |h_w| exceeds ``dump_start_fraction`` of the
 capacity the rods apply m = k (h_w × B)/|B|² (saturated, direction kept) until it falls below
@@ -90,6 +92,15 @@ class Config:
     def __post_init__(self):
         if not 0.0 < self.dump_stop_fraction < self.dump_start_fraction <= 1.0:
             raise ValueError("need 0 < dump_stop_fraction < dump_start_fraction <= 1")
+
+
+def momentum_dump_dipole(h_w_Nms: np.ndarray, b_body_T: np.ndarray, gain_per_s: float
+                         ) -> np.ndarray:
+    """Cross-product dump law m = k (h_w × B)/|B|² (A m², body): its torque on the bus,
+    m × B = −k h_w⊥, removes the stored momentum's component across the field at rate k;
+    the wheels, holding the attitude, absorb the torque and slow down."""
+    b = np.asarray(b_body_T, dtype=float)
+    return gain_per_s * np.cross(np.asarray(h_w_Nms, dtype=float), b) / float(b @ b)
 
 
 class FineAdcs:
@@ -182,22 +193,22 @@ class FineAdcs:
             ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
                               self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
             u = ideal + np.cross(st.w_body_radps, self.h_w)
-            wheel_cmd = np.clip(-u, -c.wheel_max_torque_Nm, c.wheel_max_torque_Nm)
             h_norm = float(np.linalg.norm(self.h_w))
             cap = c.wheel_capacity_Nms
             self.dumping = h_norm > c.dump_start_fraction * cap or \
                 (self.dumping and h_norm > c.dump_stop_fraction * cap)
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
             m_ff = -np.asarray(c.residual_dipole_Am2) / (c.actuation_s / self.T)
-            if self.dumping:
-                m_dump = c.dump_gain_per_s * np.cross(self.h_w, b_body) / float(b_body @ b_body)
-                m_dump = m_dump / (c.actuation_s / self.T)
-            else:
-                m_dump = np.zeros(3)
+            m_dump = momentum_dump_dipole(self.h_w, b_body, c.dump_gain_per_s) / \
+                (c.actuation_s / self.T) if self.dumping else np.zeros(3)
             dipole = saturate_per_axis(m_dump + m_ff, c.m_max_Am2)
+            tau_rods = np.cross(dipole, b_body) * (c.actuation_s / self.T)
+            # the wheels also take the known magnetic torque (the dump's, what is left of
+            # the residual dipole's after the feed-forward), so the PD law does not see it
+            tau_mag = tau_rods + np.cross(np.asarray(c.residual_dipole_Am2), b_body)
+            wheel_cmd = np.clip(tau_mag - u, -c.wheel_max_torque_Nm, c.wheel_max_torque_Nm)
             # on the bus: the reaction of the wheels' momentum change (motor minus friction)
-            self.torque_est = -(wheel_cmd - self.friction_Nm) + \
-                np.cross(dipole, b_body) * (c.actuation_s / self.T)
+            self.torque_est = -(wheel_cmd - self.friction_Nm) + tau_rods
         self.wheel_cmd = wheel_cmd
         return Commands(dipole_body_Am2=dipole, rod_on_s=c.actuation_s, wheel_torque_Nm=wheel_cmd,
                         mode=("DESAT" if self.dumping else self.mode),

@@ -76,6 +76,14 @@ def _min_column(column: str):
     return f
 
 
+def _final_wheel_momentum(h: History, idx: np.ndarray) -> float:
+    return float(np.linalg.norm(h["wheel_momentum_Nms"][idx[-1]]))
+
+
+def _max_wheel_momentum(h: History, idx: np.ndarray) -> float:
+    return float(np.max(np.linalg.norm(h["wheel_momentum_Nms"][idx], axis=1)))
+
+
 METRICS: dict[str, Metric] = {m.name: m for m in [
     Metric("max_abs_attitude_error", "angle",
            "largest per-axis attitude control error: max over the window and the three axes "
@@ -103,6 +111,11 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
            "max over the window of |H(t) - H(t0) - integral of the logged external torque|, "
            "with H the total angular momentum of bus + wheels about their CoM (ECI)",
            _momentum_budget_residual),
+    Metric("final_wheel_momentum", "angular_momentum",
+           "|h_w| at the last sample of the window: the wheels' stored momentum relative to "
+           "the bus (J_spin x wheel speed per axis)", _final_wheel_momentum),
+    Metric("max_wheel_momentum", "angular_momentum",
+           "largest |h_w| over the window", _max_wheel_momentum),
     Metric("momentum_change", "angular_momentum",
            "|H(end) - H(start)| of the total angular momentum over the window",
            _momentum_change),
