@@ -107,6 +107,9 @@ def run_one(path: Path, out_dir: Path | None, overrides: list[str], duration: fl
 def _cmd_run(args) -> int:
     from bench.verify.report import format_verdict_table
 
+    if args.mc_run is not None and (args.mc_run < 0 or (args.seed or 0) < 0):
+        print("error: --mc-run/--seed: expected integers >= 0", file=sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         result = run_one(Path(args.scenario), args.out, args.set or [], args.duration,
                          args.seed, args.rerun, not args.quiet and sys.stderr.isatty(),
@@ -126,9 +129,11 @@ def _cmd_montecarlo(args) -> int:
     from bench.sim.loop import output_dir
 
     path = Path(args.scenario)
-    if args.runs < 1:
-        print(f"error: -n: expected at least 1 run, got {args.runs}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    for name, value, low in (("-n", args.runs, 1), ("--seed", args.seed, 0),
+                             ("--workers", args.workers, 1)):
+        if value is not None and value < low:
+            print(f"error: {name}: expected an integer >= {low}, got {value}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     try:
         s = load_scenario(path, args.set or [], args.duration)
     except ScenarioError as exc:
@@ -149,12 +154,17 @@ def _cmd_montecarlo(args) -> int:
                   file=sys.stderr)
 
     t0 = time.perf_counter()
-    records, interrupted = run_campaign(str(path), args.runs, args.seed, workers=args.workers,
-                                        dask_address=args.dask, overrides=tuple(args.set or ()),
-                                        duration_s=args.duration, on_result=on_result)
+    try:
+        records, interrupted = run_campaign(
+            str(path), args.runs, args.seed, workers=args.workers, dask_address=args.dask,
+            overrides=tuple(args.set or ()), duration_s=args.duration, on_result=on_result)
+    except (OSError, TimeoutError) as exc:  # e.g. no Dask scheduler at that address
+        print(f"error: --dask {args.dask}: cannot reach the scheduler ({exc})", file=sys.stderr)
+        return EXIT_BAD_INPUT
     out = args.out or output_dir(LOG_ROOT, f"{s.scenario.name}-mc")
     summary = write_campaign(out, s.scenario.name, str(path), args.seed, records, interrupted,
-                             args.runs, time.perf_counter() - t0, workers)
+                             args.runs, time.perf_counter() - t0, workers,
+                             overrides=list(args.set or ()), duration_s=args.duration)
     for req, r in summary["requirements"].items():
         print(f"{req}: {r['passed']}/{r['n']} runs passed (95 % interval "
               f"[{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}])")

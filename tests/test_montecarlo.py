@@ -117,8 +117,10 @@ def test_all_dispersed_keys_are_read_back(tmp_path):
     ({"key": "attitude.rate_body_deg_s", "distribution": "normal"}, "dispersions[0].sigma"),
     ({"key": "orbit.inclination_deg", "distribution": "gamma", "low": 0, "high": 1},
      "dispersions[0].distribution"),
-    ({"key": "cubesat.offset_lvlh_m", "distribution": "normal", "sigma": 1.0, "apply": "add"},
-     "dispersions[0].apply"),
+    ({"key": "spacecraft.com_offset_m", "distribution": "normal", "sigma": 0.01,
+      "apply": "add"}, "dispersions[0].apply"),  # no nominal written in the file
+    ({"key": "rates.record_period_s", "distribution": "uniform", "low": 1, "high": 2},
+     "dispersions[0].key"),  # a key the bench cannot read back from the simulation
 ])
 def test_bad_dispersions_are_scenario_errors(tmp_path, bad, where):
     path = _scenario(tmp_path, dispersions=[bad])
@@ -189,3 +191,22 @@ def test_wilson_interval_reference_values():
     x = 5, n = 10 gives [0.2366, 0.7634]."""
     assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
     assert wilson_interval(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+
+
+@pytest.mark.parametrize("argv", [["-n", "2", "--seed", "-1"], ["-n", "0"],
+                                  ["-n", "2", "--workers", "0"]])
+def test_cli_bad_campaign_arguments_exit_2(tmp_path, capsys, argv):
+    path = _scenario(tmp_path)
+    assert main(["montecarlo", str(path), *argv, "--out", str(tmp_path / "c")]) == 2
+    assert "error:" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+
+
+def test_replay_command_carries_the_campaign_overrides(tmp_path):
+    path = _scenario(tmp_path, duration_s=20.0)
+    out = tmp_path / "c"
+    main(["montecarlo", str(path), "-n", "1", "--workers", "1", "--out", str(out), "--quiet",
+          "--set", "orbit.altitude_km=550", "--duration", "10"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert "--set 'orbit.altitude_km=550'" in summary["replay"]
+    assert "--duration 10" in summary["replay"]

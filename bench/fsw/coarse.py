@@ -149,6 +149,8 @@ class CoarseAdcs:
 
     def command_mode(self, mode: str) -> None:
         self.modes = _ModeState(mode)
+        if mode == "DETUMBLE":  # as on the autonomous fall-back: the estimate is dropped
+            self.mekf.state = None
 
     # -- helpers --------------------------------------------------------------------------
     def _design(self, r, v) -> None:

@@ -122,7 +122,7 @@ class FineAdcs:
         rate_noise = c.filter_torque_noise_Nm / float(np.max(np.diag(self.J)))
         self.mekf = MagMekf(MagMekfConfig(rate_noise_radps2_rtHz=rate_noise,
                                           initial_attitude_sigma_rad=1.0 * DEG,
-                                          initial_rate_sigma_radps=0.1 * DEG,
+                                          initial_rate_sigma_radps=0.5 * DEG,
                                           residual_dipole_Am2=c.residual_dipole_Am2,
                                           torque_bias_sigma_Nm=c.torque_bias_sigma_Nm,
                                           torque_bias_noise_Nm_rts=c.torque_bias_noise_Nm_rts,
@@ -167,8 +167,7 @@ class FineAdcs:
                 continue
             q_meas = q_mul(np.asarray(st.q_eci_sensor, float), q_conj(self.q_body_st))
             if self.mekf.state is None:
-                self.mekf.initialize(q_meas, np.zeros(3), st.t_s)
-                self.mekf.state.P[3:6, 3:6] = np.eye(3) * (0.5 * DEG) ** 2  # rate unknown
+                self.mekf.initialize(q_meas, np.zeros(3), st.t_s)  # rate unknown: 0.5 deg/s
                 continue
             self._propagate(st.t_s)
             self.mekf.update_attitude(st.t_s, q_meas, self.R_st_body)
@@ -177,7 +176,10 @@ class FineAdcs:
         return self._control(t)
 
     def _propagate(self, t: float) -> None:
-        if not self.nav.initialised or self.mekf.state is None:
+        if self.mekf.state is None:
+            return
+        if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
+            self.mekf.propagate(t, self.torque_est, self.h_w)
             return
         r, _ = self.nav.state_at(t)
         self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r,

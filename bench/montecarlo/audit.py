@@ -116,6 +116,44 @@ def applied_value(sim, key_path: str, n_components: int | None = None):
                    "(docs/montecarlo.md lists the keys that can be dispersed)")
 
 
+_FIXED = {
+    "attitude": {"rate_body_deg_s", "wheel_speed_rpm", "euler321_deg"},
+    "spacecraft": {"mass_kg", "com_offset_m", "inertia_kgm2"},
+    "orbit": {"inclination_deg", "raan_deg", "eccentricity", "semi_major_axis_km",
+              "altitude_km"},
+    "time": {"epoch_utc"},
+}
+
+
+def _config_has(cls, file_key: str) -> bool:
+    import dataclasses
+
+    return any(key_of(f, cls).name == file_key for f in dataclasses.fields(cls))
+
+
+def auditable(key_path: str) -> bool:
+    """Whether `applied_value` can read this key back (checked when the scenario loads)."""
+    from bench.scenario import schema
+
+    section, _, rest = key_path.partition(".")
+    if section in _FIXED:
+        return rest in _FIXED[section]
+    if section == "environment":
+        return rest in _DISTURBANCE_FIELDS or _config_has(schema.Environment, rest)
+    if section in ("sensors", "actuators"):
+        unit, _, fld = rest.partition(".")
+        table = {"sensors": schema.Sensors, "actuators": schema.Actuators}[section]
+        import dataclasses
+        import typing
+
+        hints = typing.get_type_hints(table)
+        for f in dataclasses.fields(table):
+            if key_of(f, table).name == unit and dataclasses.is_dataclass(hints[f.name]):
+                return _config_has(hints[f.name], fld)
+        return False
+    return section == "fsw" and rest.startswith("config.") and len(rest) > len("config.")
+
+
 def audit(sim, sampled: dict) -> dict:
     """{key: value read back} for every dispersed key (see module)."""
     out = {}

@@ -110,10 +110,16 @@ def _toml(value) -> str:
     return str(value)
 
 
-def run_spec(path: str | Path, s: Scenario, campaign_seed: int, index: int) -> RunSpec:
-    """The overrides and seed of run `index` of the campaign `campaign_seed`."""
-    file = str(path)
-    return sample(load_raw(Path(path)), s.dispersions, file, campaign_seed, index)
+def run_spec(path: str | Path, s: Scenario, campaign_seed: int, index: int,
+             overrides: list[str] = ()) -> RunSpec:
+    """The overrides and seed of run `index` of the campaign `campaign_seed`; nominal values
+    are the file's with the campaign's own ``--set`` overrides applied."""
+    if campaign_seed < 0 or index < 0:
+        raise ScenarioError(str(path), "--seed/--mc-run", f"expected a campaign seed and run "
+                                                          f"index >= 0, got {campaign_seed}, "
+                                                          f"{index}")
+    return sample(load_raw(path, list(overrides)), s.dispersions, str(path), campaign_seed,
+                  index)
 
 
 def sample(raw: dict, dispersions: list[Dispersion], file: str, campaign_seed: int,
@@ -138,6 +144,6 @@ def load_run(path: str | Path, campaign_seed: int, index: int, overrides: list[s
     from dataclasses import replace
 
     base = load_scenario(path, overrides, duration_s)
-    spec = run_spec(path, base, campaign_seed, index)
+    spec = run_spec(path, base, campaign_seed, index, overrides)
     s = load_scenario(path, list(overrides) + list(spec.overrides), duration_s)
     return replace(s, scenario=replace(s.scenario, seed=spec.seed)), spec

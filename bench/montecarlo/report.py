@@ -156,13 +156,16 @@ def _fmt(v) -> str:
 
 def write_campaign(out: Path, scenario: str, scenario_file: str, campaign_seed: int,
                    records: list[RunRecord], interrupted: bool, n_requested: int,
-                   wall_s: float, workers: str) -> dict:
+                   wall_s: float, workers: str, overrides: list[str] = (),
+                   duration_s: float | None = None) -> dict:
     """runs.csv, plots/, campaign.md, then summary.json (last: marks a finished campaign)."""
     out.mkdir(parents=True, exist_ok=True)
     write_runs_csv(records, out / "runs.csv")
     stats = statistics(records)
     plots = write_plots(records, stats, out / "plots")
-    replay = f"bench run {scenario_file} --mc-run {{i}} --seed {campaign_seed}"
+    extra = "".join(f" --set '{o}'" for o in overrides) + \
+        (f" --duration {duration_s:g}" if duration_s is not None else "")
+    replay = f"bench run {scenario_file} --mc-run {{i}} --seed {campaign_seed}{extra}"
     errors = [r for r in records if r.status == "error"]
     audit_bad = [r for r in records if r.audit_mismatch]
     lines = [f"# Monte Carlo campaign: {scenario}", "",
@@ -202,7 +205,9 @@ def write_campaign(out: Path, scenario: str, scenario_file: str, campaign_seed: 
         lines += ["", "## Distributions", ""] + [f"![{p.stem}](plots/{p.name})" for p in plots]
     (out / "campaign.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     summary = {"scenario": scenario, "scenario_file": scenario_file,
-               "campaign_seed": campaign_seed, "runs_requested": n_requested,
+               "campaign_seed": campaign_seed, "overrides": list(overrides),
+               "duration_s": duration_s, "replay": replay.format(i="I"),
+               "runs_requested": n_requested,
                "runs_finished": len(records), "interrupted": interrupted,
                "runs_raised": len(errors), "audit_mismatches": len(audit_bad),
                "wall_s": wall_s, "workers": workers,

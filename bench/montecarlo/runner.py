@@ -42,7 +42,7 @@ def run_case(path: str, campaign_seed: int, index: int, overrides: tuple[str, ..
     t0 = time.perf_counter()
     try:
         base = load_scenario(path, list(overrides), duration_s)
-        spec = run_spec(path, base, campaign_seed, index)
+        spec = run_spec(path, base, campaign_seed, index, list(overrides))
         rec.seed, rec.sampled = spec.seed, spec.sampled
         s = load_scenario(path, list(overrides) + list(spec.overrides), duration_s)
         s = replace(s, scenario=replace(s.scenario, seed=spec.seed))
@@ -95,15 +95,23 @@ def run_campaign(path: str, n_runs: int, campaign_seed: int, *, workers: int | N
         if on_result is not None:
             on_result(rec)
 
+    def failed(fut, index, exc):
+        return RunRecord(index=index, status="error",
+                         error=f"worker failed: {type(exc).__name__}: {exc}".splitlines()[0])
+
     if dask_address is not None:
         from distributed import Client
         from distributed import as_completed as dask_completed
 
-        client = Client(dask_address)
+        client = Client(dask_address, timeout="10s")
         futures = [client.submit(run_case, *a, pure=False) for a in args]
+        index_of = {f.key: a[2] for f, a in zip(futures, args, strict=True)}
         try:
             for fut in dask_completed(futures):
-                collect(fut.result())
+                try:
+                    collect(fut.result())
+                except Exception as exc:  # a lost worker: that run failed, the rest go on
+                    collect(failed(fut, index_of[fut.key], exc))
         except KeyboardInterrupt:
             interrupted = True
             client.cancel(futures)
@@ -113,9 +121,13 @@ def run_campaign(path: str, n_runs: int, campaign_seed: int, *, workers: int | N
         workers = workers or os.cpu_count() or 1
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
         futures = [pool.submit(run_case, *a) for a in args]
+        index_of = {id(f): a[2] for f, a in zip(futures, args, strict=True)}
         try:
             for fut in as_completed(futures):
-                collect(fut.result())
+                try:
+                    collect(fut.result())
+                except Exception as exc:  # e.g. a worker killed (BrokenProcessPool)
+                    collect(failed(fut, index_of[id(fut)], exc))
         except KeyboardInterrupt:
             interrupted = True
         finally:

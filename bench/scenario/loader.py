@@ -72,9 +72,16 @@ def _read(path: Path) -> dict:
         raise ScenarioError(str(path), "", f"malformed TOML: {_one_line(exc)}") from None
 
 
-def load_raw(path: str | Path) -> dict:
-    """The file's TOML table as written (file units), for tools that need nominal values."""
-    return _read(Path(path))
+def load_raw(path: str | Path, overrides: list[str] = ()) -> dict:
+    """The file's TOML table (file units) with the ``--set`` overrides applied, for tools that
+    need nominal values."""
+    f = str(path)
+    raw = _read(Path(path))
+    for text in overrides:
+        keys, value = parse_override(text, f)
+        _check_override_path(keys, f)
+        _apply_override(raw, keys, value, f)
+    return raw
 
 
 def _join(keys: list[str]) -> str:
@@ -344,7 +351,9 @@ def _check_checks(s: Scenario, f: str) -> None:
 
 
 def _check_dispersions(s: Scenario, raw: dict, f: str) -> None:
-    """Key paths exist, once each; parameters make sense (one draw, docs/montecarlo.md)."""
+    """Key paths exist, once each, and can be read back from a running simulation;
+    parameters make sense (one draw, docs/montecarlo.md)."""
+    from bench.montecarlo.audit import auditable
     from bench.montecarlo.dispersions import sample
 
     seen = set()
@@ -357,6 +366,11 @@ def _check_dispersions(s: Scenario, raw: dict, f: str) -> None:
             _check_override_path(keys, f)
         except ScenarioError as exc:
             raise ScenarioError(f, f"dispersions[{i}].key", exc.message) from None
+        if not auditable(d.path):
+            raise ScenarioError(f, f"dispersions[{i}].key", f"expected a key the bench can read "
+                                                            f"back from the simulation "
+                                                            f"(docs/montecarlo.md); {d.path} "
+                                                            "is not one")
         if d.path in seen:
             raise ScenarioError(f, f"dispersions[{i}].key", f"expected each key once; "
                                                             f"{d.path} is dispersed twice")

@@ -27,6 +27,7 @@ from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate, q
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
 from bench.hardware.common import site_mount
+from bench.scenario.errors import ScenarioError
 from bench.scenario.fields import parse_table
 from bench.scenario.schema import SENSOR_NAMES, Scenario
 from bench.sim import names
@@ -106,7 +107,11 @@ class Simulation:
                              if fsw_inertia_kgm2 is None else np.asarray(fsw_inertia_kgm2),
                              q_body_star_tracker=site_mount(self.plant.model,
                                                             names.STAR_TRACKER_SITE).q_body_sensor)
-        self.fsw = fsw_cls(config, context)
+        try:
+            self.fsw = fsw_cls(config, context)
+        except (ValueError, TypeError) as exc:  # the flight software refused its config
+            raise ScenarioError(file, "fsw.config", f"rejected by {s.fsw.entry}: {exc}") \
+                from None
         self.env = s.environment
         self.commands = Commands()
         self.mode = None

@@ -23,7 +23,9 @@ Kd_xy ≈ 1.4 sqrt((Kp + 4n²(Iy − Iz)) Ix) (ζ ≈ 0.7 had the torque been th
 0.02 kg m²), needs much more stiffness and very heavy damping (ζ ≈ 5.6 nominal) — the
 largest single improvement found. The field strength drops out of the gains (m = B × u/|B|²)
 while the steady torque stays well below 0.6 · m_max · B_min ≈ 1e-4 N m.
-Measured there: 92 % of the 50 cases pass; 85 % of 20 cases not used in the search.
+Measured there: 92 % of the 50 cases pass; 85 % of 20 cases not used in the search. The
+search model applied the rods' torque at the flight-rule-1 duty (0.6 of each cycle) without
+dividing the PD dipole by it, as `CoarseAdcs` does, so these gains already include the duty.
 """
 
 import numpy as np

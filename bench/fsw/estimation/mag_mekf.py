@@ -161,7 +161,7 @@ class MagMekfConfig:
 
     @property
     def n_state(self) -> int:
-        """6 ([δθ, δω]) or 9 ([δθ, δω, δτ_b]) with the torque bias estimated."""
+        """6 ([δθ, δω]), plus 3 with the torque bias, plus 3 with the dipole error."""
         return 6 + 3 * (self.torque_bias_sigma_Nm > 0.0) + 3 * (self.dipole_error_sigma_Am2 > 0.0)
 
     @property
