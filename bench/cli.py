@@ -69,10 +69,10 @@ def run_one(path: Path, out_dir: Path | None, overrides: list[str], duration: fl
     fsw_inertia = None
     if mc_run is not None:
         from bench.montecarlo.dispersions import load_run
-        from bench.montecarlo.runner import load_run_nominal_inertia
+        from bench.sim.build import inertia_matrix
 
-        s, _ = load_run(path, seed or 0, mc_run, overrides, duration)
-        fsw_inertia = load_run_nominal_inertia(str(path), overrides, duration)
+        s, spec = load_run(path, seed or 0, mc_run, overrides, duration)
+        fsw_inertia = inertia_matrix(spec.design_inertia_kgm2)
     else:
         s = load_scenario(path, overrides, duration)
         if seed is not None:

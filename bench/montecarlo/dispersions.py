@@ -9,7 +9,7 @@ run that draws an impossible value fails with the loader's message, naming the k
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +29,9 @@ class RunSpec:
     seed: int
     overrides: tuple[str, ...]
     sampled: dict  # key path -> value (file units), as drawn
+    # the nominal spacecraft.inertia_kgm2 (SI): the flight software's design inertia, which a
+    # dispersion of the plant's inertia does not change
+    design_inertia_kgm2: tuple = ()
 
 
 def _nominal(raw: dict, key_path: str):
@@ -118,8 +121,9 @@ def run_spec(path: str | Path, s: Scenario, campaign_seed: int, index: int,
         raise ScenarioError(str(path), "--seed/--mc-run", f"expected a campaign seed and run "
                                                           f"index >= 0, got {campaign_seed}, "
                                                           f"{index}")
-    return sample(load_raw(path, list(overrides)), s.dispersions, str(path), campaign_seed,
+    spec = sample(load_raw(path, list(overrides)), s.dispersions, str(path), campaign_seed,
                   index)
+    return replace(spec, design_inertia_kgm2=tuple(s.spacecraft.inertia_kgm2))
 
 
 def sample(raw: dict, dispersions: list[Dispersion], file: str, campaign_seed: int,
@@ -138,12 +142,16 @@ def sample(raw: dict, dispersions: list[Dispersion], file: str, campaign_seed: i
     return RunSpec(index, int(campaign_seed), seed, tuple(overrides), sampled)
 
 
+def run_scenario(path: str | Path, spec: RunSpec, overrides: list[str] = (),
+                 duration_s: float | None = None) -> Scenario:
+    """The validated scenario flying `spec`: the drawn values and the run's noise seed."""
+    s = load_scenario(path, list(overrides) + list(spec.overrides), duration_s)
+    return replace(s, scenario=replace(s.scenario, seed=spec.seed))
+
+
 def load_run(path: str | Path, campaign_seed: int, index: int, overrides: list[str] = (),
              duration_s: float | None = None) -> tuple[Scenario, RunSpec]:
     """The validated scenario of one campaign run (``bench run --mc-run I --seed S``)."""
-    from dataclasses import replace
-
     base = load_scenario(path, overrides, duration_s)
     spec = run_spec(path, base, campaign_seed, index, overrides)
-    s = load_scenario(path, list(overrides) + list(spec.overrides), duration_s)
-    return replace(s, scenario=replace(s.scenario, seed=spec.seed)), spec
+    return run_scenario(path, spec, overrides, duration_s), spec

@@ -30,10 +30,8 @@ class RunRecord:
 def run_case(path: str, campaign_seed: int, index: int, overrides: tuple[str, ...] = (),
              duration_s: float | None = None) -> RunRecord:
     """Fly run `index` of the campaign headless (no telemetry); never raises."""
-    from dataclasses import replace
-
     from bench.montecarlo.audit import audit, mismatches
-    from bench.montecarlo.dispersions import run_spec
+    from bench.montecarlo.dispersions import run_scenario, run_spec
     from bench.scenario.loader import load_scenario
     from bench.sim.build import inertia_matrix
     from bench.sim.loop import Simulation
@@ -43,11 +41,9 @@ def run_case(path: str, campaign_seed: int, index: int, overrides: tuple[str, ..
     try:
         base = load_scenario(path, list(overrides), duration_s)
         spec = run_spec(path, base, campaign_seed, index, list(overrides))
-        rec.seed, rec.sampled = spec.seed, spec.sampled
-        s = load_scenario(path, list(overrides) + list(spec.overrides), duration_s)
-        s = replace(s, scenario=replace(s.scenario, seed=spec.seed))
-        sim = Simulation(s, path,
-                         fsw_inertia_kgm2=inertia_matrix(base.spacecraft.inertia_kgm2))
+        rec.seed, rec.sampled = spec.seed, spec.sampled  # kept if the drawn values are refused
+        s = run_scenario(path, spec, list(overrides), duration_s)
+        sim = Simulation(s, path, fsw_inertia_kgm2=inertia_matrix(spec.design_inertia_kgm2))
         rec.applied = audit(sim, spec.sampled)
         rec.audit_mismatch = mismatches(spec.sampled, rec.applied)
         result = sim.run()
@@ -65,14 +61,6 @@ def run_case(path: str, campaign_seed: int, index: int, overrides: tuple[str, ..
         rec.traceback = traceback.format_exc(limit=6)
     rec.wall_s = time.perf_counter() - t0
     return rec
-
-
-def load_run_nominal_inertia(path: str, overrides: list[str], duration_s: float | None):
-    """The flight software's onboard inertia is the design value, not the dispersed one."""
-    from bench.scenario.loader import load_scenario
-    from bench.sim.build import inertia_matrix
-
-    return inertia_matrix(load_scenario(path, overrides, duration_s).spacecraft.inertia_kgm2)
 
 
 def run_campaign(path: str, n_runs: int, campaign_seed: int, *, workers: int | None = None,
