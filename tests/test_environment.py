@@ -23,6 +23,7 @@ import erfa
 import numpy as np
 import pytest
 
+from bench.astro import sun_almanac
 from bench.astro.constants import MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_ERA_RADPS
 from bench.astro.quaternion import q_from_axis_angle
 from bench.astro.time import Epoch
@@ -418,6 +419,6 @@ def test_table_ix_comparison_rows_follow_their_closed_forms():
     assert "| gravity gradient |" in disturbance_budget.format_markdown(rows.values())
 
 
-@pytest.mark.parametrize("module", [sun, eclipse, atmosphere, disturbances])
+@pytest.mark.parametrize("module", [sun, sun_almanac, eclipse, atmosphere, disturbances])
 def test_doctests(module):
     assert doctest.testmod(module).failed == 0

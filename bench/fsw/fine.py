@@ -18,13 +18,16 @@ tracker is valid. No gyro (the paper's design): the rate is estimated, and a tra
 term a few minutes of outage let the estimate drift by tens of degrees while the wheels
 coasted down (measured on fine_nadir_v1).
 
-Control. ``u = −Kp 2 sgn(q_e0) q_e,vec − Kd (ω̂ − ω_LVLH)`` (Eqs 61-63) with the paper's
+Control. ``u = −Kp 2 sgn(q_e0) q_e,vec − Kd (ω̂ − ω_cmd)`` (Eqs 61-63) with the paper's
 gains (`gains.design_pd_gains`, Eqs 19-35 corrected: a three-axis torque is what the wheels
-give), plus the gyroscopic term ω̂ × h_w so the wheels' momentum does not couple the axes
-(Eqs 70-72). The wheel command is the reaction, τ_motor = τ_mag − u, with τ_mag the known
-magnetic torque (rods plus the calibrated residual dipole: the dump's torque while dumping)
-taken by the wheels too, limited per wheel to its maximum torque (the driver also stops a
-wheel at its speed limit).
+give), on the error to the guidance's command (`guidance`: target, slew limiter, sun
+keep-out; ω_cmd is the LVLH rate in a nadir hold), plus its J ω̇_cmd feed-forward and the
+gyroscopic term ω̂ × (J ω̂ + h_w) so the wheels' momentum and a slew's rate do not couple the
+axes (Eqs 70-72): at the 0.8 deg/s slew rate ω × Jω is ~0.3 mN m, which without the term
+left a 6 deg lag on fine_slew_v1. The wheel command is the reaction, τ_motor = τ_mag − u,
+with τ_mag the known magnetic torque (rods plus the calibrated residual dipole: the dump's
+torque while dumping) taken by the wheels too, limited per wheel to its maximum torque (the
+driver also stops a wheel at its speed limit).
 
 Momentum management (flight rule 2). When |h_w| exceeds ``dump_start_fraction`` of the
 capacity the rods apply m = k (h_w × B)/|B|² (saturated, direction kept) until it falls below
@@ -40,21 +43,25 @@ cost of the paper's onboard frame model.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2
-from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
-from bench.astro.quaternion import R_to_q, q_conj, q_mul, q_rotate, q_to_R
+from bench.astro.frames import R_eci_lvlh
+from bench.astro.quaternion import q_conj, q_mul, q_rotate, q_to_R
+from bench.astro.sun_almanac import sun_mod_m
 from bench.astro.time import Epoch
 from bench.fsw.control.bdot import saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
 from bench.fsw.estimation.message import estimate_message
+from bench.fsw.guidance.guidance import Guidance, GuidanceConfig
+from bench.fsw.guidance.targets import PointingTarget
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
 from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
+from bench.fsw.navigation.relnav import RelativeNavigator, RelNavConfig
 from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
 
 ARCSEC = math.pi / (180.0 * 3600.0)
@@ -88,10 +95,27 @@ class Config:
     onboard_field_model: str = "WMM2020"
     onboard_field_degree: int = 8
     onboard_frame: str = "iau2006"  # GCRF like the star tracker; "gmst": the paper's model
+    # Guidance (docs/fsw.md "Guidance"): LVLH until a target event; slews, sun keep-out
+    slew_rate_deg_s: float = 0.8  # >= 0.5 (paper's sizing), < the tracker's 1 deg/s
+    slew_accel_fraction: float = 0.8  # of the wheels' torque over the largest inertia
+    keep_out_deg: float = 20.0  # ADC-5 15 deg + 5 deg for the pointing and knowledge error
+    sun_alarm_deg: float = 17.0  # sun sensor: retreat if it reads the Sun closer than this
+    sun_alarm_clear_s: float = 60.0
+    # Relative navigation (cubesat target): the planned separation state, LVLH, at t = 0,
+    # and its 1-sigma; None: no CubeSat
+    cubesat_deploy_lvlh_m: tuple[float, float, float] | None = None
+    cubesat_deploy_velocity_lvlh_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    relnav_sigma_pos_m: float = 5.0
+    relnav_sigma_vel_mps: float = 5e-3
+    los_sigma_deg: float = 0.05  # the imager's centroiding, per axis
 
     def __post_init__(self):
         if not 0.0 < self.dump_stop_fraction < self.dump_start_fraction <= 1.0:
             raise ValueError("need 0 < dump_stop_fraction < dump_start_fraction <= 1")
+        if not (self.slew_rate_deg_s > 0 and 0 < self.slew_accel_fraction <= 1):
+            raise ValueError("need slew_rate_deg_s > 0 and 0 < slew_accel_fraction <= 1")
+        if not 0 < self.sun_alarm_deg <= self.keep_out_deg < 90:
+            raise ValueError("need 0 < sun_alarm_deg <= keep_out_deg < 90")
 
 
 def momentum_dump_dipole(h_w_Nms: np.ndarray, b_body_T: np.ndarray, gain_per_s: float
@@ -114,7 +138,8 @@ class FineAdcs:
         self.T = context.fsw_period_s
         self.J = np.asarray(context.inertia_kgm2, dtype=float)
         self.q_body_st = np.asarray(context.q_body_star_tracker, dtype=float)
-        epoch = Epoch.from_iso(context.epoch_utc_iso)
+        self.p_imager_body = np.asarray(context.p_body_imager_m, dtype=float)
+        self.epoch = epoch = Epoch.from_iso(context.epoch_utc_iso)
         self.nav = GpsNavigator(GpsNavConfig(frame=c.onboard_frame), epoch)
         self.field = OnboardField(OnboardFieldConfig(c.onboard_field_model,
                                                      c.onboard_field_degree,
@@ -131,6 +156,16 @@ class FineAdcs:
         R_bs = q_to_R(self.q_body_st)
         sig = np.asarray(c.star_tracker_sigma_arcsec) * ARCSEC
         self.R_st_body = R_bs @ np.diag(sig ** 2) @ R_bs.T
+        self.guidance = Guidance(
+            GuidanceConfig(slew_rate_radps=c.slew_rate_deg_s * DEG,
+                           slew_accel_radps2=c.slew_accel_fraction * c.wheel_max_torque_Nm
+                           / float(np.max(np.diag(self.J))),
+                           keep_out_rad=c.keep_out_deg * DEG, alarm_rad=c.sun_alarm_deg * DEG,
+                           alarm_clear_s=c.sun_alarm_clear_s),
+            PointingTarget())
+        self.relnav = None if c.cubesat_deploy_lvlh_m is None else RelativeNavigator(
+            RelNavConfig(los_sigma_rad=c.los_sigma_deg * DEG), 0.0, c.cubesat_deploy_lvlh_m,
+            c.cubesat_deploy_velocity_lvlh_mps, c.relnav_sigma_pos_m, c.relnav_sigma_vel_mps)
         self.h_w = np.zeros(3)
         self.wheel_cmd = np.zeros(3)  # motor torque held over the current cycle
         self.friction_Nm = np.zeros(3)  # estimated wheel friction (motor cmd - dh/dt)
@@ -139,11 +174,23 @@ class FineAdcs:
         self.gains = None
         self.dumping = False
         self.mode = "FINE_POINT"
+        self._sun_cache: tuple[float, np.ndarray] | None = None
 
     def command_mode(self, mode: str) -> None:
         self.mode = mode
 
+    def command_target(self, target: PointingTarget) -> None:
+        """A ground command: point at `target` (slewing to it within the limits)."""
+        if target.kind == "cubesat" and self.relnav is None:
+            raise ValueError("a cubesat target needs fsw.config cubesat_deploy_lvlh_m")
+        self.guidance.command(target)
+
     def step(self, meas: Measurements) -> Commands:
+        self.ingest(meas)
+        return self._control(meas.time_s)
+
+    def ingest(self, meas: Measurements) -> None:
+        """Navigation, wheel friction, attitude and relative navigation from the messages."""
         t = meas.time_s
         for fix in meas.gps:
             if fix.valid:
@@ -173,7 +220,23 @@ class FineAdcs:
             self.mekf.update_attitude(st.t_s, q_meas, self.R_st_body)
         if self.mekf.state is not None:
             self._propagate(t)
-        return self._control(t)
+        sun = [m for m in meas.sun_sensor]
+        if sun:
+            self.guidance.sun_sensor(sun[-1].t_s, sun[-1].cos_angle if sun[-1].valid else None)
+        for m in meas.target_los:
+            if m.valid:
+                self._update_relnav(m)
+
+    def _update_relnav(self, m) -> None:
+        st = self.mekf.state
+        if self.relnav is None or st is None or not self.nav.initialised:
+            return
+        r, v = self.nav.state_at(m.t_s)
+        R_lvlh_body = R_eci_lvlh(r, v).T @ q_to_R(st.q_eci_body)
+        sigma_att = float(np.max(np.sqrt(np.diag(st.P)[:3])))
+        self.relnav.update_los(m.t_s, R_lvlh_body @ np.asarray(m.u_body, float),
+                               R_lvlh_body @ self.p_imager_body, _mean_motion(r, v),
+                               extra_sigma_rad=sigma_att)
 
     def _propagate(self, t: float) -> None:
         if self.mekf.state is None:
@@ -185,19 +248,42 @@ class FineAdcs:
         self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r,
                             b_eci_T=self.field.b_eci_T(t, r))
 
+    def _sun_eci_m(self, t: float) -> np.ndarray:
+        """Onboard solar ephemeris: the Almanac's low-precision formula (0.01 deg) in the mean
+        equator and equinox of date, used as is in the onboard inertial frame — 0.36 deg of
+        precession from GCRF in 2026, inside the keep-out's 5 deg margin. Once per minute:
+        the Sun moves 0.04 deg per hour."""
+        if self._sun_cache is None or abs(t - self._sun_cache[0]) > 60.0:
+            self._sun_cache = (t, sun_mod_m(self.epoch.plus_seconds(t)))
+        return self._sun_cache[1]
+
+    def _geometry(self, t: float):
+        """Onboard (r, v, Sun unit, line of sight unit or None) at t, ECI."""
+        r, v = self.nav.state_at(t)
+        sun = self._sun_eci_m(t) - r
+        los = None
+        if self.relnav is not None:
+            rho = self.relnav.rho_at(t, _mean_motion(r, v))
+            p = q_rotate(self.mekf.state.q_eci_body, self.p_imager_body)
+            d = R_eci_lvlh(r, v) @ rho - p
+            los = d / np.linalg.norm(d)
+        return r, v, sun / np.linalg.norm(sun), los
+
     def _control(self, t: float) -> Commands:
         c, st = self.c, self.mekf.state
-        wheel_cmd, dipole, ideal = np.zeros(3), np.zeros(3), None
+        wheel_cmd, dipole, ideal, g = np.zeros(3), np.zeros(3), None, None
         if st is not None and self.nav.initialised and self.gains is not None:
-            r, v = self.nav.state_at(t)
-            q_ref = R_to_q(R_eci_lvlh(r, v))
-            w_ref = w_lvlh_eci_eci_radps(r, v)
-            ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
-                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
-            u = ideal + np.cross(st.w_body_radps, self.h_w)
+            g = self.guidance.step(t, self.T, st.q_eci_body, self._geometry)
+            ideal = pd_torque(g.q_eci_cmd, st.q_eci_body, st.w_body_radps, g.w_cmd_eci_radps,
+                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad) + \
+                self.J @ q_rotate(q_conj(st.q_eci_body), g.wdot_cmd_eci_radps2)
+            w = st.w_body_radps
+            u = ideal + np.cross(w, self.J @ w + self.h_w)  # gyroscopic terms, Eq. 70
+            r, _ = self.nav.state_at(t)
             h_norm = float(np.linalg.norm(self.h_w))
             cap = c.wheel_capacity_Nms
-            self.dumping = h_norm > c.dump_start_fraction * cap or \
+            # a slew parks momentum in the wheels only for its duration: no dump start
+            self.dumping = (h_norm > c.dump_start_fraction * cap and not g.slewing) or \
                 (self.dumping and h_norm > c.dump_stop_fraction * cap)
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
             m_ff = -np.asarray(c.residual_dipole_Am2) / (c.actuation_s / self.T)
@@ -212,9 +298,23 @@ class FineAdcs:
             # on the bus: the reaction of the wheels' momentum change (motor minus friction)
             self.torque_est = -(wheel_cmd - self.friction_Nm) + tau_rods
         self.wheel_cmd = wheel_cmd
+        flags = () if g is None else tuple(name for name, on in (
+            ("slewing", g.slewing), ("sun_keep_out", g.excluding), ("sun_alarm", g.alarm))
+            if on)
         return Commands(dipole_body_Am2=dipole, rod_on_s=c.actuation_s, wheel_torque_Nm=wheel_cmd,
                         mode=("DESAT" if self.dumping else self.mode),
-                        estimate=self._estimate(t), ideal_torque_body_Nm=ideal)
+                        estimate=self._estimate(t), ideal_torque_body_Nm=ideal,
+                        q_ref_eci_body=None if g is None else g.q_eci_cmd, flags=flags)
 
     def _estimate(self, t: float) -> Estimate | None:
-        return estimate_message(self.mekf.state, self.nav, t)
+        est = estimate_message(self.mekf.state, self.nav, t)
+        if est is None or self.relnav is None or not self.nav.initialised:
+            return est
+        r, v = self.nav.state_at(t)
+        rho = self.relnav.rho_at(t, _mean_motion(r, v))
+        return replace(est, target_rel_eci_m=R_eci_lvlh(r, v) @ rho)
+
+
+def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:
+    """Orbit rate |r × v|/|r|² (rad/s): the LVLH frame's."""
+    return float(np.linalg.norm(np.cross(r, v))) / float(r @ r)

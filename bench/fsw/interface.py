@@ -35,6 +35,8 @@ class FswContext:
     # nominal star-tracker mount: q_body_sensor (scalar first), from the design drawings
     q_body_star_tracker: np.ndarray = field(
         default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    # the imagers' position on the bus (m, body; boresight +z), for the line-of-sight lever arm
+    p_body_imager_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,7 @@ class Estimate:
     nis: float = float("nan")  # normalised innovation squared of the last update
     r_ecef_m: np.ndarray | None = None  # onboard navigation, ECEF (frame-independent)
     v_ecef_mps: np.ndarray | None = None
+    target_rel_eci_m: np.ndarray | None = None  # onboard CubeSat position relative to Prox-1
 
 
 @dataclass
@@ -77,12 +80,16 @@ class Commands:
     estimate: Estimate | None = None
     ideal_torque_body_Nm: np.ndarray | None = None  # the control law's torque before the
     # actuator projection (logged beside the achieved torque)
+    q_ref_eci_body: np.ndarray | None = None  # the guidance's commanded attitude
+    flags: tuple[str, ...] = ()  # guidance states, e.g. ("slewing", "sun_keep_out")
 
 
 class FlightSoftware(Protocol):
     def step(self, measurements: Measurements) -> Commands: ...
 
     def command_mode(self, mode: str) -> None: ...
+
+    # optional: ``command_target(PointingTarget)`` for scenarios with target events
 
 
 def load_flight_software(entry: str) -> type:

@@ -13,6 +13,7 @@ import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2, R_EARTH_M
 from bench.astro.time import Epoch
+from bench.fsw.guidance.targets import PointingTarget
 from bench.fsw.interface import load_flight_software
 from bench.geomag.models import load_field_model
 from bench.hardware import FaultKind, ReactionWheels, RodFault, TorqueRods, WheelFault
@@ -322,6 +323,15 @@ def _check_events(s: Scenario, f: str) -> None:
                 raise ScenarioError(f, f"{k}.value.{sorted(extra)[0]}",
                                     f"unknown fault parameter; expected {allowed}")
             _check_fault_params(s, f, k, e.target, e.value)
+        elif e.action == "target":
+            try:
+                PointingTarget.parse(e.target, e.value)
+            except ValueError as exc:
+                name, _, msg = str(exc).partition(": ")
+                raise ScenarioError(f, f"{k}.{name}", msg) from None
+            if e.target == "cubesat" and not s.cubesat.enabled:
+                raise ScenarioError(f, f"{k}.target", "expected cubesat.enabled = true for a "
+                                                      "cubesat target")
         elif e.value is not None:  # it would be silently ignored
             raise ScenarioError(f, f"{k}.value", "expected no value for a mode event (the "
                                                  "mode name is the target)")

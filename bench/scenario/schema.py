@@ -178,13 +178,15 @@ class Fsw:
 @dataclass(frozen=True)
 class Event:
     t_s: float = key("t_s", lo=0.0, doc="simulated time of the event")
-    action: str = key("action", choices=("mode", "set", "fault"),
+    action: str = key("action", choices=("mode", "set", "fault", "target"),
                       doc="mode: command an FSW mode; set: change a parameter; fault: inject a "
-                          "sensor/actuator fault")
-    target: str = key("target", doc="mode name, key path of the parameter to set, or the "
-                                    "faulted unit (sensors.<name>, actuators.<name>)")
+                          "sensor/actuator fault; target: command a pointing target")
+    target: str = key("target", doc="mode name, key path of the parameter to set, the "
+                                    "faulted unit (sensors.<name>, actuators.<name>) or the "
+                                    "pointing target (lvlh, inertial, sun, cubesat)")
     value: typing.Any = key("value", None, doc="set: the new value; fault: a table with kind "
-                                               "and the fault's parameters")
+                                               "and the fault's parameters; target: the "
+                                               "target's parameters (docs/fsw.md Guidance)")
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ import numpy as np
 from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh
 from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate, q_to_R
+from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
 from bench.hardware.common import site_mount
@@ -41,6 +42,11 @@ from bench.verify.results import RunResult
 NS = 1_000_000_000
 NAN3 = np.full(3, np.nan)
 W_EARTH_ECEF_RADPS = np.array([0.0, 0.0, W_EARTH_ERA_RADPS])
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle (rad) between two vectors."""
+    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
 
 
 def _ns(seconds: float) -> int:
@@ -106,7 +112,11 @@ class Simulation:
                              inertia_kgm2=inertia_matrix(s.spacecraft.inertia_kgm2)
                              if fsw_inertia_kgm2 is None else np.asarray(fsw_inertia_kgm2),
                              q_body_star_tracker=site_mount(self.plant.model,
-                                                            names.STAR_TRACKER_SITE).q_body_sensor)
+                                                            names.STAR_TRACKER_SITE).q_body_sensor,
+                             p_body_imager_m=site_mount(self.plant.model,
+                                                        names.IMAGER_SITES[0]).pos_body_m)
+        self._p_imager_body = site_mount(self.plant.model, names.IMAGER_SITES[0]).pos_body_m
+        self.target = PointingTarget()  # the commanded target, for the truth reference
         try:
             self.fsw = fsw_cls(config, context)
         except (ValueError, TypeError) as exc:  # the flight software refused its config
@@ -115,6 +125,7 @@ class Simulation:
         self.env = s.environment
         self.commands = Commands()
         self.mode = None
+        self.flags: tuple[str, ...] = ()
         self.history = History()
         self.events: list[tuple[float, str, str]] = []
         self.telemetry = None
@@ -143,6 +154,18 @@ class Simulation:
             if e.action == "mode":
                 self.fsw.command_mode(e.target)
                 self._log_event(t_s, "INFO", "command", f"mode {e.target} commanded")
+            elif e.action == "target":
+                self.target = PointingTarget.parse(e.target, e.value)
+                command = getattr(self.fsw, "command_target", None)
+                if command is None:
+                    raise Abort(f"{self.s.fsw.entry} takes no target commands (target event "
+                                f"at t = {e.t_s:g} s)")
+                try:
+                    command(self.target)
+                except Exception as exc:
+                    raise Abort(f"flight software refused the {e.target} target at t = "
+                                f"{e.t_s:g} s: {exc}") from exc
+                self._log_event(t_s, "INFO", "command", f"target {e.target} commanded")
             elif e.action == "set":
                 field = e.target.split(".", 1)[1]
                 self.env = replace(self.env, **{field: e.value})
@@ -206,6 +229,10 @@ class Simulation:
         if c.mode != self.mode:
             self._log_event(t_s, "INFO", "mode", f"{self.mode} -> {c.mode}")
             self.mode = c.mode
+        if c.flags != self.flags:
+            for f in sorted(set(c.flags) ^ set(self.flags)):
+                self._log_event(t_s, "INFO", "guidance", f"{f} {'on' if f in c.flags else 'off'}")
+            self.flags = c.flags
         self.devices.rods.command(np.asarray(c.dipole_body_Am2, dtype=float))
         self._rod_off_step = None if c.rod_on_s is None else \
             k + int(round(c.rod_on_s / self.s.time.physics_step_s))
@@ -283,8 +310,38 @@ class Simulation:
             np.asarray(self.commands.ideal_torque_body_Nm, dtype=float),
             "mode": self.mode,
             "att_err_321_rad": error_angles_321(q_lvlh, q),
+            "ref_err_321_rad": NAN3 if self.commands.q_ref_eci_body is None else
+            error_angles_321(np.asarray(self.commands.q_ref_eci_body, dtype=float), q),
+            "guidance_flags": " ".join(self.commands.flags),
         }
+        x.update(self._target_columns(truth, R_eci_body, sun_dir))
         x.update(self._estimate_columns(truth))
+        return x
+
+    def _target_columns(self, truth: Truth, R_eci_body: np.ndarray, sun_dir: np.ndarray
+                        ) -> dict:
+        """The true error to the commanded target, and the CubeSat geometry (truth only)."""
+        r, v, q = truth.r_eci_m, truth.v_eci_mps, truth.q_eci_body
+        x = {"los_pointing_error_rad": np.nan, "cubesat_range_m": np.nan,
+             "los_estimate_error_rad": np.nan, "range_estimate_error_m": np.nan}
+        los = None
+        if truth.r_cubesat_eci_m is not None:
+            rho = truth.r_cubesat_eci_m - r
+            d = rho - R_eci_body @ self._p_imager_body
+            los = d / np.linalg.norm(d)
+            x["cubesat_range_m"] = float(np.linalg.norm(rho))
+            x["los_pointing_error_rad"] = _angle(R_eci_body[:, 2], los)
+            est = self.commands.estimate
+            if est is not None and est.target_rel_eci_m is not None:
+                rho_est = np.asarray(est.target_rel_eci_m, dtype=float)
+                x["los_estimate_error_rad"] = _angle(rho_est, rho)
+                x["range_estimate_error_m"] = float(np.linalg.norm(rho_est)
+                                                    - np.linalg.norm(rho))
+        if self.target.kind == "cubesat" and los is None:
+            x["target_err_321_rad"] = NAN3
+        else:
+            x["target_err_321_rad"] = error_angles_321(
+                reference_attitude(self.target, r, v, sun_dir, los), q)
         return x
 
     def _estimate_columns(self, truth: Truth) -> dict:
@@ -331,7 +388,11 @@ class Simulation:
         tm.write("/fsw/command", t, {"dipole_body_Am2": x["dipole_cmd_body_Am2"],
                                      "wheel_torque_Nm": x["wheel_torque_cmd_Nm"],
                                      "ideal_torque_body_Nm": x["ideal_torque_cmd_Nm"]})
-        tm.write("/fsw/status", t, {"mode": x["mode"]})
+        tm.write("/fsw/status", t, {"mode": x["mode"], "guidance_flags": x["guidance_flags"]})
+        if self.commands.q_ref_eci_body is not None:
+            tm.write("/fsw/guidance", t, {
+                "q_eci_ref": np.asarray(self.commands.q_ref_eci_body, dtype=float),
+                "tracking_error_321_rad": x["ref_err_321_rad"]})
         if self.commands.estimate is not None:
             tm.write("/fsw/estimate", t, {
                 "q_eci_body": x["est_q_eci_body"], "w_body_radps": x["est_w_body_radps"],
@@ -341,7 +402,11 @@ class Simulation:
             "attitude_error_321_rad": x["att_err_321_rad"],
             "estimation_error_321_rad": x["est_err_321_rad"],
             "nav_position_error_m": x["nav_pos_err_m"],
-            "nav_velocity_error_mps": x["nav_vel_err_mps"]})
+            "nav_velocity_error_mps": x["nav_vel_err_mps"],
+            "target_error_321_rad": x["target_err_321_rad"],
+            "los_pointing_error_rad": x["los_pointing_error_rad"],
+            "los_estimate_error_rad": x["los_estimate_error_rad"],
+            "range_estimate_error_m": x["range_estimate_error_m"]})
         tm.write_transform(t, "eci", "body", x["r_eci_m"], x["q_eci_body"])
         p = self.plant
         if p.cubesat_id >= 0:

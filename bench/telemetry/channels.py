@@ -100,6 +100,13 @@ CHANNELS: tuple[Channel, ...] = (
               "estimate vs truth, 3-2-1 angles of q_est^-1 q_true (NaN without estimate)"),
         Field("nav_position_error_m", D, "m", "ECEF", "|onboard - true| position"),
         Field("nav_velocity_error_mps", D, "m/s", "ECEF", "|onboard - true| velocity"),
+        Field("target_error_321_rad", V, "rad", "roll, pitch, yaw",
+              "true attitude vs the commanded target built from the true geometry"),
+        Field("los_pointing_error_rad", D, "rad", "", "imager boresight vs the true line "
+                                                      "of sight to the CubeSat (NaN without)"),
+        Field("los_estimate_error_rad", D, "rad", "", "onboard vs true direction to the "
+                                                      "CubeSat (ADC-4.3)"),
+        Field("range_estimate_error_m", D, "m", "", "onboard minus true range to the CubeSat"),
     ), "errors the requirement checks use"),
     Channel("/fsw/command", "FswCommand", (
         Field("dipole_body_Am2", V, "A m^2", "body", "commanded torque-rod dipole"),
@@ -109,7 +116,15 @@ CHANNELS: tuple[Channel, ...] = (
     ), "flight-software commands, held over the control cycle"),
     Channel("/fsw/status", "FswStatus", (
         Field("mode", S, "", "", "flight-software mode"),
+        Field("guidance_flags", S, "", "", "guidance states: slewing, sun_keep_out, "
+                                           "sun_alarm (space separated)"),
     ), "flight-software mode"),
+    Channel("/fsw/guidance", "FswGuidance", (
+        Field("q_eci_ref", Q, "", "reference->FSW ECI", "commanded attitude (after the slew "
+                                                       "limiter and the sun keep-out)"),
+        Field("tracking_error_321_rad", V, "rad", "roll, pitch, yaw",
+              "true attitude vs the commanded one"),
+    ), "fine guidance output (fine flight software only)"),
 )
 
 

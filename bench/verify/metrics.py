@@ -70,9 +70,30 @@ def _settle_time(threshold_radps: float):
     return f
 
 
+def _target_settle_time(threshold_rad: float):
+    """Time from the window's start after which every per-axis error to the commanded target
+    stays within the threshold (inf if it never does)."""
+    def f(h: History, idx: np.ndarray) -> float:
+        t = h["t_s"][idx]
+        err = np.max(np.abs(h["target_err_321_rad"][idx]), axis=1)
+        out = np.flatnonzero(~(err <= threshold_rad))
+        if out.size == 0:
+            return 0.0
+        if out[-1] == len(t) - 1:
+            return float("inf")
+        return float(t[out[-1] + 1] - t[0])
+    return f
+
+
 def _min_column(column: str):
     def f(h: History, idx: np.ndarray) -> float:
-        return float(np.min(h[column][idx]))
+        return float(np.nanmin(h[column][idx]))
+    return f
+
+
+def _max_column(column: str):
+    def f(h: History, idx: np.ndarray) -> float:
+        return float(np.nanmax(h[column][idx]))
     return f
 
 
@@ -102,6 +123,28 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
     Metric("detumble_time", "time",
            "time after which |w| stays below 0.5 deg/s to the end of the window (inf if it "
            "never settles)", _settle_time(0.5 * np.pi / 180.0)),
+    Metric("max_abs_target_error", "angle",
+           "largest per-axis error to the commanded target: 3-2-1 angles of q_target^-1 q_true "
+           "with the target's attitude built from the true geometry (true LVLH, Sun, line of "
+           "sight) by the target's own rule (bench.fsw.guidance.targets)",
+           _max_abs_axis("target_err_321_rad")),
+    Metric("target_settle_time", "time",
+           "time from the window's start after which every per-axis error to the commanded "
+           "target stays within 3 deg (ADC-4): a slew's completion time",
+           _target_settle_time(3.0 * np.pi / 180.0)),
+    Metric("max_los_pointing_error", "angle",
+           "largest true angle between the imager boresight (+z) and the true line of sight "
+           "from the imager to the CubeSat", _max_column("los_pointing_error_rad")),
+    Metric("max_los_estimate_error", "angle",
+           "largest angle between the onboard relative-navigation direction to the CubeSat "
+           "and the true one (ADC-4.3)", _max_column("los_estimate_error_rad")),
+    Metric("max_range_estimate_error", "length",
+           "largest |onboard range - true range| to the CubeSat",
+           _max_abs_axis("range_estimate_error_m")),
+    Metric("min_cubesat_range", "length", "smallest true range Prox-1 -> CubeSat (MD-3)",
+           _min_column("cubesat_range_m")),
+    Metric("max_cubesat_range", "length", "largest true range Prox-1 -> CubeSat (MD-3)",
+           _max_column("cubesat_range_m")),
     Metric("min_sun_angle", "angle",
            "smallest true angle between the Sun and the imager boresight (+z body)",
            _min_column("sun_angle_rad")),

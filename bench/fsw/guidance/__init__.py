@@ -1,0 +1,1 @@
+"""Fine ADCS guidance: pointing targets, slews, sun exclusion."""

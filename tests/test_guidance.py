@@ -1,0 +1,203 @@
+"""Fine guidance: pointing targets, the sun keep-out, the slew limiter, the sun-sensor monitor.
+
+Independent references: scipy's `Rotation.align_vectors` (primary vector exact with an
+infinite weight) for the two-axis attitude; the closed-form trapezoidal profile (time
+θ/ω + ω/α for a rate-limited slew, 2√(θ/α) for a triangular one) for the limiter; for the
+keep-out a property over random geometries (hypothesis): the output boresight is never
+inside the cone, and an attitude outside it is left alone.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from bench.astro.quaternion import (
+    q_conj,
+    q_from_rotvec,
+    q_from_xyzw,
+    q_mul,
+    q_rotate,
+    q_to_rotvec,
+    q_to_xyzw,
+)
+from bench.fsw.guidance.guidance import Guidance, GuidanceConfig
+from bench.fsw.guidance.slew import SlewLimiter
+from bench.fsw.guidance.sun_exclusion import exclude_sun
+from bench.fsw.guidance.targets import (
+    BORESIGHT_BODY,
+    PointingTarget,
+    reference_attitude,
+    two_axis_attitude,
+)
+
+DEG = math.pi / 180.0
+Z = np.array([0.0, 0.0, 1.0])
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def _angle(a, b):
+    return math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
+
+
+vectors = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array).filter(
+    lambda v: np.linalg.norm(v) > 0.1).map(_unit)
+
+
+@given(vectors, vectors, vectors, vectors)
+@settings(max_examples=200, deadline=None)
+def test_two_axis_attitude_matches_scipy_align_vectors(pb, pe, sb, se):
+    if _angle(pb, sb) < 0.05 or _angle(pb, sb) > math.pi - 0.05 or \
+            _angle(pe, se) < 0.05 or _angle(pe, se) > math.pi - 0.05:
+        return  # near-degenerate pairs: the secondary is ill defined
+    q = two_axis_attitude(pb, pe, sb, se)
+    rot, _ = Rotation.align_vectors([pe, se], [pb, sb], weights=[np.inf, 1.0])
+    q_ref = q_from_xyzw(rot.as_quat())
+    assert np.linalg.norm(q_rotate(q, pb) - pe) < 1e-9  # primary exact
+    err = q_to_rotvec(q_mul(q_conj(q_ref), q))
+    assert np.linalg.norm(err) < 1e-6
+
+
+def test_targets_put_their_axes_where_documented():
+    r = np.array([7.0e6, 0.0, 0.0])
+    v = np.array([0.0, 7.5e3, 0.0])
+    sun = _unit([0.3, 0.5, 0.8])
+    los = _unit([0.0, -1.0, 0.2])
+    q = reference_attitude(PointingTarget("lvlh"), r, v)
+    assert np.allclose(q_rotate(q, Z), -_unit(r), atol=1e-12)  # imagers nadir
+    q = reference_attitude(PointingTarget.parse("sun", None), r, v, sun_eci_unit=sun)
+    assert np.allclose(q_rotate(q, -Z), sun, atol=1e-12)  # -z on the Sun, not the imagers
+    q = reference_attitude(PointingTarget("cubesat"), r, v, los_eci_unit=los)
+    assert np.allclose(q_rotate(q, Z), los, atol=1e-12)
+    # body -y as close as possible to the zenith: in the plane of the LOS and the zenith
+    my = q_rotate(q, np.array([0.0, -1.0, 0.0]))
+    assert abs(np.dot(my, np.cross(los, _unit(r)))) < 1e-12 and np.dot(my, _unit(r)) > 0
+    q_in = q_from_rotvec([0.1, 0.2, 0.3])
+    t = PointingTarget.parse("inertial", {"q_eci_body": list(q_in)})
+    assert np.allclose(reference_attitude(t, r, v), q_in)
+
+
+@pytest.mark.parametrize("kind, value, key", [
+    ("moon", None, "target"), ("inertial", None, "value"),
+    ("lvlh", {"q_eci_body": [1, 0, 0, 0]}, "value.q_eci_body"),
+    ("inertial", {"q_eci_body": [3, 0, 0, 0]}, "value.q_eci_body"),
+    ("sun", {"axis_body": [0, 0, 1]}, "value.axis_body"),
+    ("lvlh", {"euler321_deg": [1, 2]}, "value.euler321_deg"),
+])
+def test_bad_targets_name_the_key(kind, value, key):
+    with pytest.raises(ValueError, match=f"^{key}:"):
+        PointingTarget.parse(kind, value)
+
+
+@given(st.tuples(*[st.floats(-1, 1)] * 4).filter(lambda q: np.linalg.norm(q) > 0.1),
+       vectors, st.floats(1.0, 60.0), st.booleans())
+@settings(max_examples=500, deadline=None)
+def test_keep_out_never_outputs_an_attitude_inside_the_cone(q, sun, keep_out_deg, prev):
+    q = _unit(q)
+    push = _unit(np.cross(sun, [0.3, -0.7, 0.2])) if prev else None
+    q_out, active, _ = exclude_sun(q, BORESIGHT_BODY, sun, keep_out_deg * DEG, push)
+    b_in, b_out = q_rotate(q, BORESIGHT_BODY), q_rotate(q_out, BORESIGHT_BODY)
+    assert _angle(b_out, sun) >= keep_out_deg * DEG - 1e-9
+    if _angle(b_in, sun) >= keep_out_deg * DEG:
+        assert not active and np.array_equal(q_out, q)
+    else:  # the nearest allowed boresight: on the edge, in the plane of b and the Sun
+        assert active and abs(_angle(b_out, sun) - keep_out_deg * DEG) < 1e-9
+        if _angle(b_in, sun) > 1.0 * DEG:
+            assert abs(np.dot(np.cross(b_in, sun), b_out)) < 1e-9
+
+
+@pytest.mark.parametrize("theta_deg, expected_s", [
+    # rate-limited: accelerate 0.8/0.036 s, cruise, brake: theta/w + w/a
+    (30.0, 30.0 / 0.8 + 0.8 / (6e-4 / DEG)),
+    # triangular (never reaches the rate limit): 2 sqrt(theta/a)
+    (5.0, 2.0 * math.sqrt(5.0 * DEG / 6e-4)),
+])
+def test_slew_profile_time_rate_and_acceleration(theta_deg, expected_s):
+    dt, a, w_max = 0.1, 6e-4, 0.8 * DEG
+    lim = SlewLimiter(w_max, a)
+    q_tgt = np.array([1.0, 0.0, 0.0, 0.0])
+    lim.reset(q_from_rotvec(_unit([1, 2, -1]) * theta_deg * DEG), q_tgt)
+    t, rates, prev = 0.0, [], 0.0
+    while lim.slewing:
+        q, w, wdot = lim.step(q_tgt, np.zeros(3), dt)
+        rates.append(np.linalg.norm(w))
+        assert np.linalg.norm(wdot) <= a * (1 + 1e-9) + 1e-12 or \
+            rates[-1] < prev  # braking may clip at the end
+        prev = rates[-1]
+        t += dt
+    assert max(rates) <= w_max * (1 + 1e-12)
+    assert abs(t - expected_s) < 0.05 * expected_s + 2 * dt
+
+
+def test_slew_command_rides_with_a_rotating_target():
+    """A target turning at the orbit rate with no residual: the command is the target."""
+    lim = SlewLimiter(0.8 * DEG, 6e-4)
+    w = np.array([0.0, 0.0, 0.0011])
+    q_t = q_from_rotvec([0.2, 0.0, 0.0])
+    lim.reset(q_t, q_t)
+    q, w_cmd, wdot = lim.step(q_t, w, 1.0)
+    assert np.allclose(q, q_t) and np.allclose(w_cmd, w) and not np.any(wdot)
+
+
+def _geometry(sun):
+    r = np.array([7.0e6, 0.0, 0.0])
+    v = np.array([0.0, 7.5e3, 0.0])
+    return lambda t: (r, v, sun, None)
+
+
+def test_guidance_holds_the_edge_while_the_target_is_inside_and_resumes():
+    """LVLH target (imagers nadir = -x here) with the Sun 5 deg from nadir: the command sits
+    on the 20 deg edge; with the Sun moved away it slews back to the target."""
+    sun_near = _unit(q_rotate(q_from_rotvec([0.0, 0.0, 5 * DEG]), [-1.0, 0.0, 0.0]))
+    g = Guidance(GuidanceConfig(), PointingTarget("lvlh"))
+    geo = _geometry(sun_near)
+    q_lvlh = reference_attitude(PointingTarget("lvlh"), *geo(0)[:2])
+    out = g.step(0.0, 1.0, q_lvlh, geo)
+    for k in range(1, 200):
+        out = g.step(float(k), 1.0, q_lvlh, geo)
+        assert _angle(q_rotate(out.q_eci_cmd, Z), sun_near) >= 20 * DEG - 1e-9
+    assert out.excluding and abs(_angle(q_rotate(out.q_eci_cmd, Z), sun_near) - 20 * DEG) < 1e-6
+    geo = _geometry(_unit([0.0, 0.0, 1.0]))
+    for k in range(200, 400):
+        out = g.step(float(k), 1.0, q_lvlh, geo)
+    assert not out.excluding and not out.slewing
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_lvlh), out.q_eci_cmd))) < 1e-6
+
+
+def test_sun_sensor_alarm_retreats_to_the_last_clear_attitude():
+    """The ephemeris is wrong (says the Sun is far): the sun sensor's reading of the Sun at
+    10 deg from the boresight makes the guidance return to the last attitude it read clear,
+    and the alarm clears after alarm_clear_s of clear readings."""
+    g = Guidance(GuidanceConfig(), PointingTarget("lvlh"))
+    geo = _geometry(_unit([0.0, 1.0, 0.0]))  # 90 deg from both attitudes' boresights
+    q_safe = q_from_rotvec([0.0, 0.3, 0.0])
+    q_lvlh = reference_attitude(PointingTarget("lvlh"), *geo(0)[:2])
+    g.step(0.0, 1.0, q_safe, geo)  # the first command starts at the estimate...
+    g.sun_sensor(0.0, None)  # ...and the sensor reads clear there
+    for k in range(1, 30):
+        g.step(float(k), 1.0, q_safe, geo)
+    g.sun_sensor(30.0, math.cos(10 * DEG))
+    assert g.alarm_since == 30.0
+    for k in range(31, 400):
+        out = g.step(float(k), 1.0, q_safe, geo)
+        g.sun_sensor(float(k), math.cos(10 * DEG))
+    assert out.alarm
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_safe), out.q_eci_cmd))) < 1e-6
+    for k in range(400, 470):
+        g.sun_sensor(float(k), None)
+        out = g.step(float(k), 1.0, q_safe, geo)
+    assert g.alarm_since is None and not out.alarm
+    assert out.slewing  # on its way back to the target
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_lvlh), q_safe))) > 0.1
+
+
+def test_xyzw_helpers_round_trip():  # the scipy reference above relies on the conversion
+    q = _unit([0.3, -0.2, 0.5, 0.7])
+    assert np.allclose(q_from_xyzw(q_to_xyzw(q)), q)
