@@ -172,30 +172,34 @@ def test_guidance_holds_the_edge_while_the_target_is_inside_and_resumes():
 
 
 def test_sun_sensor_alarm_retreats_to_the_last_clear_attitude():
-    """The ephemeris is wrong (says the Sun is far): the sun sensor's reading of the Sun at
-    10 deg from the boresight makes the guidance return to the last attitude it read clear,
-    and the alarm clears after alarm_clear_s of clear readings."""
+    """The ephemeris is wrong (says the Sun is far): ten sun-sensor readings of the Sun at
+    10 deg from the boresight make the guidance return to the last attitude it read clear;
+    the alarm clears after alarm_clear_s of clear readings. The albedo the guidance predicts
+    is subtracted first: the same readings with 0.1 of predicted albedo do not alarm."""
     g = Guidance(GuidanceConfig(), PointingTarget("lvlh"))
     geo = _geometry(_unit([0.0, 1.0, 0.0]))  # 90 deg from both attitudes' boresights
     q_safe = q_from_rotvec([0.0, 0.3, 0.0])
     q_lvlh = reference_attitude(PointingTarget("lvlh"), *geo(0)[:2])
-    g.step(0.0, 1.0, q_safe, geo)  # the first command starts at the estimate...
-    g.sun_sensor(0.0, None)  # ...and the sensor reads clear there
-    for k in range(1, 30):
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_lvlh), q_safe))) > 0.1
+    for k in range(0, 30):  # the first command starts at the estimate; the sensor is dark
         g.step(float(k), 1.0, q_safe, geo)
-    g.sun_sensor(30.0, math.cos(10 * DEG))
-    assert g.alarm_since == 30.0
-    for k in range(31, 400):
+        g.sun_sensor(float(k), None, 0.0)
+    for k in range(30, 60):  # albedo explains the reading: no alarm
+        g.step(float(k), 1.0, q_safe, geo)
+        g.sun_sensor(float(k), math.cos(10 * DEG) + 0.1, 0.1 + math.cos(10 * DEG) - 0.5)
+    assert g.alarm_since is None
+    for k in range(60, 400):
         out = g.step(float(k), 1.0, q_safe, geo)
-        g.sun_sensor(float(k), math.cos(10 * DEG))
-    assert out.alarm
-    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_safe), out.q_eci_cmd))) < 1e-6
-    for k in range(400, 470):
-        g.sun_sensor(float(k), None)
+        g.sun_sensor(float(k), math.cos(10 * DEG), 0.0)
+    assert g.alarm_since == 69.0  # the tenth reading of the average
+    assert out.alarm  # held at the last clear command, short of the target
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(g.q_clear), out.q_eci_cmd))) < 1e-6
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_lvlh), out.q_eci_cmd))) > 0.05
+    for k in range(400, 480):
+        g.sun_sensor(float(k), None, 0.0)
         out = g.step(float(k), 1.0, q_safe, geo)
     assert g.alarm_since is None and not out.alarm
     assert out.slewing  # on its way back to the target
-    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_lvlh), q_safe))) > 0.1
 
 
 def test_xyzw_helpers_round_trip():  # the scipy reference above relies on the conversion

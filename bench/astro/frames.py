@@ -17,6 +17,7 @@ import numpy as np
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
 from bench.astro.gmst import gmst_paper_rad
 from bench.astro.time import Epoch
+from bench.astro.vector import cross3
 
 # Angular velocity of the ITRS relative to the GCRS, in ITRS (ECEF) components, rad/s: the
 # Earth-rotation-angle rate about the CIP (IERS Conventions 2010 Eq. 5.15). Precession-
@@ -27,13 +28,6 @@ w_ecef_eci_radps.flags.writeable = False
 # The onboard GMST model's rotation rate (paper Eq. 43, corrected), same components.
 _W_GMST_ECEF_RADPS = np.array([0.0, 0.0, W_EARTH_RADPS])
 _W_GMST_ECEF_RADPS.flags.writeable = False
-
-
-def _cross(a, b) -> np.ndarray:
-    """a × b for 3-vectors (np.cross costs ~15 µs per call on 3-vectors)."""
-    ax, ay, az = (float(c) for c in a)
-    bx, by, bz = (float(c) for c in b)
-    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 def R3(angle_rad: float) -> np.ndarray:
@@ -73,7 +67,7 @@ def _to_rotating(R, w, r_in, v_in):
     r_out = R @ np.asarray(r_in, dtype=float)
     if v_in is None:
         return r_out
-    return r_out, R @ np.asarray(v_in, dtype=float) - _cross(w, r_out)
+    return r_out, R @ np.asarray(v_in, dtype=float) - cross3(w, r_out)
 
 
 def _from_rotating(R, w, r_in, v_in):
@@ -81,7 +75,7 @@ def _from_rotating(R, w, r_in, v_in):
     r_out = R.T @ r_in
     if v_in is None:
         return r_out
-    return r_out, R.T @ (np.asarray(v_in, dtype=float) + _cross(w, r_in))
+    return r_out, R.T @ (np.asarray(v_in, dtype=float) + cross3(w, r_in))
 
 
 def _w_ecef_eci(epoch: Epoch, xp_rad: float, yp_rad: float) -> np.ndarray:
@@ -165,13 +159,13 @@ def R_eci_lvlh(r_eci_m, v_eci_mps) -> np.ndarray:
     x = y × z (along-track; equal to v̂ on a circular orbit).
     """
     r = np.asarray(r_eci_m, dtype=float)
-    h = _cross(r, np.asarray(v_eci_mps, dtype=float))
+    h = cross3(r, np.asarray(v_eci_mps, dtype=float))
     nr, nh = math.sqrt(float(r @ r)), math.sqrt(float(h @ h))
     if not (nr > 0.0 and nh > 0.0):
         raise ValueError("LVLH is undefined for r = 0 or r parallel to v")
     z = -r / nr
     y = -h / nh
-    x = _cross(y, z)
+    x = cross3(y, z)
     return np.column_stack((x, y, z))
 
 
@@ -184,7 +178,7 @@ def w_lvlh_eci_eci_radps(r_eci_m, v_eci_mps, a_eci_mps2=None) -> np.ndarray:
     (Schaub & Junkins, Hill-frame kinematics). For J2 in LEO that term is ~1e-6 rad/s.
     """
     r = np.asarray(r_eci_m, dtype=float)
-    h = _cross(r, np.asarray(v_eci_mps, dtype=float))
+    h = cross3(r, np.asarray(v_eci_mps, dtype=float))
     r2 = float(r @ r)
     w = h / r2
     if a_eci_mps2 is not None:

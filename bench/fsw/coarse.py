@@ -36,6 +36,7 @@ from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
 from bench.astro.quaternion import R_to_q, q_conj, q_rotate
 from bench.astro.time import Epoch
+from bench.astro.vector import cross3
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
@@ -151,6 +152,16 @@ class CoarseAdcs:
         self.modes = _ModeState(mode)
         if mode == "DETUMBLE":  # as on the autonomous fall-back: the estimate is dropped
             self.mekf.state = None
+
+    def start_pointing(self, q_eci_body: np.ndarray, w_body_radps: np.ndarray, t_s: float,
+                       sigma_att_rad: float = 2.0 * DEG) -> None:
+        """COARSE_POINT from a handed-over estimate (the mode manager's fall-back from fine
+        pointing): the filter starts there with ``sigma_att_rad`` (and its rate sigma)."""
+        self.modes = _ModeState("COARSE_POINT")
+        P = self.mekf.initial_covariance()
+        P[:3, :3] = np.eye(3) * sigma_att_rad ** 2
+        self.mekf.initialize(q_eci_body, w_body_radps, t_s, P)
+        self.filter_start_s = t_s
 
     # -- helpers --------------------------------------------------------------------------
     def _design(self, r, v) -> None:
@@ -280,7 +291,7 @@ class CoarseAdcs:
                 dipole = bdot_dipole(self.prev.b_body_T, self.last.b_body_T, dt, self.k_bdot,
                                      c.m_max_Am2)
         b_now = self.last.b_body_T if self.last is not None else np.zeros(3)
-        self.torque_est = np.cross(dipole, b_now) * self._duty()
+        self.torque_est = cross3(dipole, b_now) * self._duty()
         return Commands(dipole_body_Am2=dipole, wheel_torque_Nm=np.zeros(3),
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),

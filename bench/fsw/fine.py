@@ -7,16 +7,18 @@ three dipole-error states, full quaternion outside, Eqs 50-69 completed) with th
 tracker as measurement: the tracker's GCRF quaternion of its own frame, mapped to the body
 through the nominal mount, gives the attitude error ``δθ_meas = log(q̂⁻¹ ⊗ q_meas)`` with H
 = [I 0] and R the tracker's noise (15", 15", 70" 1σ about its x, y, z, Table IV) rotated
-into body axes. The propagation knows the wheels' reaction on the bus — the commanded motor
-torque minus the wheel friction, estimated as the command minus the momentum change the
-tachometers measure (low-passed) —, the measured wheel momentum, the rods' torque, gravity
-gradient and the calibrated residual dipole; the torque-bias states (aerodynamic torque,
-nearly constant in the body while LVLH is held) and the dipole-error states (the
-calibration's error, whose torque turns with the field) absorb the rest, learnt while the
+into body axes. The propagation over each cycle knows the wheels' reaction on the bus as the
+tachometers measured it, −Δh_w/T (motor torque, friction, speed limits and all), the measured
+wheel momentum, the rods' torque, gravity gradient and the calibrated residual dipole; the
+torque-bias states (aerodynamic torque, nearly constant in the body while LVLH is held) and
+the dipole-error states (the calibration's error, whose torque turns with the field) absorb
+the rest, learnt while the
 tracker is valid. No gyro (the paper's design): the rate is estimated, and a tracker outage
-(sun or Earth in its exclusion cone) is flown through by propagating. Without the friction
-term a few minutes of outage let the estimate drift by tens of degrees while the wheels
-coasted down (measured on fine_nadir_v1).
+(sun or Earth in its exclusion cone) is flown through by propagating. With the commanded
+torque alone a few minutes of outage let the estimate drift by tens of degrees while the
+wheels' friction acted (measured on fine_nadir_v1); a low-passed friction estimate
+(command − Δh_w/T) lagged the Coulomb friction's sign flips when a wheel crossed zero speed
+during slews (1.5 deg in 40 s of outage on fine_sun_exclusion_v1).
 
 Control. ``u = −Kp 2 sgn(q_e0) q_e,vec − Kd (ω̂ − ω_cmd)`` (Eqs 61-63) with the paper's
 gains (`gains.design_pd_gains`, Eqs 19-35 corrected: a three-axis torque is what the wheels
@@ -52,13 +54,14 @@ from bench.astro.frames import R_eci_lvlh
 from bench.astro.quaternion import q_conj, q_mul, q_rotate, q_to_R
 from bench.astro.sun_almanac import sun_mod_m
 from bench.astro.time import Epoch
+from bench.astro.vector import cross3
 from bench.fsw.control.bdot import saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
 from bench.fsw.estimation.message import estimate_message
-from bench.fsw.guidance.guidance import Guidance, GuidanceConfig
-from bench.fsw.guidance.targets import PointingTarget
+from bench.fsw.guidance.guidance import Guidance, GuidanceConfig, predicted_albedo
+from bench.fsw.guidance.targets import BORESIGHT_BODY, PointingTarget
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
 from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
 from bench.fsw.navigation.relnav import RelativeNavigator, RelNavConfig
@@ -78,7 +81,6 @@ class Config:
     wheel_spin_inertia_kgm2: float = 1.5915e-4  # model card: 0.1 N m s at 6000 rpm
     disturbance_torque_Nm: float = 66.7e-6  # gain design: Table IX worst-case sum
     allowed_error_deg: float = 3.0  # gain design: ADC-4
-    friction_filter_s: float = 10.0  # low-pass time constant of the friction estimate
     dump_start_fraction: float = 0.5
     dump_stop_fraction: float = 0.1
     dump_gain_per_s: float = 5e-3  # k of m = k (h x B)/|B|^2
@@ -99,7 +101,7 @@ class Config:
     slew_rate_deg_s: float = 0.8  # >= 0.5 (paper's sizing), < the tracker's 1 deg/s
     slew_accel_fraction: float = 0.8  # of the wheels' torque over the largest inertia
     keep_out_deg: float = 20.0  # ADC-5 15 deg + 5 deg for the pointing and knowledge error
-    sun_alarm_deg: float = 17.0  # sun sensor: retreat if it reads the Sun closer than this
+    sun_alarm_deg: float = 15.0  # sun sensor: retreat if it reads the Sun closer than this
     sun_alarm_clear_s: float = 60.0
     # Relative navigation (cubesat target): the planned separation state, LVLH, at t = 0,
     # and its 1-sigma; None: no CubeSat
@@ -124,7 +126,7 @@ def momentum_dump_dipole(h_w_Nms: np.ndarray, b_body_T: np.ndarray, gain_per_s: 
     m × B = −k h_w⊥, removes the stored momentum's component across the field at rate k;
     the wheels, holding the attitude, absorb the torque and slow down."""
     b = np.asarray(b_body_T, dtype=float)
-    return gain_per_s * np.cross(np.asarray(h_w_Nms, dtype=float), b) / float(b @ b)
+    return gain_per_s * cross3(np.asarray(h_w_Nms, dtype=float), b) / float(b @ b)
 
 
 class FineAdcs:
@@ -168,7 +170,8 @@ class FineAdcs:
             c.cubesat_deploy_velocity_lvlh_mps, c.relnav_sigma_pos_m, c.relnav_sigma_vel_mps)
         self.h_w = np.zeros(3)
         self.wheel_cmd = np.zeros(3)  # motor torque held over the current cycle
-        self.friction_Nm = np.zeros(3)  # estimated wheel friction (motor cmd - dh/dt)
+        self._tau_rods = np.zeros(3)  # the rods' known torque over the current cycle
+        self.wheel_hdot_Nm: np.ndarray | None = None  # measured dh_w/dt over the last cycle
         self._tach_prev = None
         self.torque_est = np.zeros(3)  # known torque on the bus over the current cycle
         self.gains = None
@@ -187,7 +190,19 @@ class FineAdcs:
 
     def step(self, meas: Measurements) -> Commands:
         self.ingest(meas)
-        return self._control(meas.time_s)
+        return self.control(meas.time_s)
+
+    def enter(self) -> None:
+        """(Re)start fine pointing: the guidance's command starts at the current estimate."""
+        self.guidance.q_cmd = None
+        self.dumping = False
+
+    def coast(self, commands: Commands, tau_rods_body_Nm: np.ndarray) -> None:
+        """Another ADCS flew this cycle (the mode manager): keep the filter's torque model
+        right — its wheel command and the rods' torque."""
+        self.wheel_cmd = np.asarray(commands.wheel_torque_Nm, dtype=float)
+        self._tau_rods = np.asarray(tau_rods_body_Nm, dtype=float)
+        self.torque_est = -self.wheel_cmd + self._tau_rods
 
     def ingest(self, meas: Measurements) -> None:
         """Navigation, wheel friction, attitude and relative navigation from the messages."""
@@ -203,10 +218,12 @@ class FineAdcs:
             tach = meas.wheel_tach[-1]
             h = self.c.wheel_spin_inertia_kgm2 * np.asarray(tach.speed_radps, float)
             if self._tach_prev is not None and tach.t_s > self._tach_prev[0]:
+                # the wheels' reaction on the bus over the cycle just flown, measured: motor
+                # torque, friction and speed limits included (their sum telescopes, so the
+                # tachometer noise does not accumulate in the rate)
                 hdot = (h - self._tach_prev[1]) / (tach.t_s - self._tach_prev[0])
-                # friction = command held over the interval - measured momentum change
-                a = min(1.0, self.T / self.c.friction_filter_s)
-                self.friction_Nm += a * (self.wheel_cmd - hdot - self.friction_Nm)
+                self.torque_est = -hdot + self._tau_rods
+                self.wheel_hdot_Nm = hdot
             self._tach_prev = (tach.t_s, h)
             self.h_w = h
         for st in meas.star_tracker:
@@ -220,12 +237,22 @@ class FineAdcs:
             self.mekf.update_attitude(st.t_s, q_meas, self.R_st_body)
         if self.mekf.state is not None:
             self._propagate(t)
-        sun = [m for m in meas.sun_sensor]
-        if sun:
-            self.guidance.sun_sensor(sun[-1].t_s, sun[-1].cos_angle if sun[-1].valid else None)
+        for m in meas.sun_sensor:
+            self._monitor_sun(m)
         for m in meas.target_los:
             if m.valid:
                 self._update_relnav(m)
+
+    def _monitor_sun(self, m) -> None:
+        """The sun sensor to the guidance's independent monitor, with its predicted albedo."""
+        st = self.mekf.state
+        if st is None or not self.nav.initialised:
+            return
+        r, _ = self.nav.state_at(m.t_s)
+        sun = self._sun_eci_m(m.t_s) - r
+        albedo = predicted_albedo(q_rotate(st.q_eci_body, BORESIGHT_BODY), r,
+                                  sun / np.linalg.norm(sun))
+        self.guidance.sun_sensor(m.t_s, m.cos_angle if m.valid else None, albedo)
 
     def _update_relnav(self, m) -> None:
         st = self.mekf.state
@@ -269,7 +296,8 @@ class FineAdcs:
             los = d / np.linalg.norm(d)
         return r, v, sun / np.linalg.norm(sun), los
 
-    def _control(self, t: float) -> Commands:
+    def control(self, t: float) -> Commands:
+        """This cycle's commands from the current estimate (after `ingest`)."""
         c, st = self.c, self.mekf.state
         wheel_cmd, dipole, ideal, g = np.zeros(3), np.zeros(3), None, None
         if st is not None and self.nav.initialised and self.gains is not None:
@@ -278,7 +306,7 @@ class FineAdcs:
                               self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad) + \
                 self.J @ q_rotate(q_conj(st.q_eci_body), g.wdot_cmd_eci_radps2)
             w = st.w_body_radps
-            u = ideal + np.cross(w, self.J @ w + self.h_w)  # gyroscopic terms, Eq. 70
+            u = ideal + cross3(w, self.J @ w + self.h_w)  # gyroscopic terms, Eq. 70
             r, _ = self.nav.state_at(t)
             h_norm = float(np.linalg.norm(self.h_w))
             cap = c.wheel_capacity_Nms
@@ -290,13 +318,15 @@ class FineAdcs:
             m_dump = momentum_dump_dipole(self.h_w, b_body, c.dump_gain_per_s) / \
                 (c.actuation_s / self.T) if self.dumping else np.zeros(3)
             dipole = saturate_per_axis(m_dump + m_ff, c.m_max_Am2)
-            tau_rods = np.cross(dipole, b_body) * (c.actuation_s / self.T)
+            tau_rods = cross3(dipole, b_body) * (c.actuation_s / self.T)
             # the wheels also take the known magnetic torque (the dump's, what is left of
             # the residual dipole's after the feed-forward), so the PD law does not see it
-            tau_mag = tau_rods + np.cross(np.asarray(c.residual_dipole_Am2), b_body)
+            tau_mag = tau_rods + cross3(np.asarray(c.residual_dipole_Am2), b_body)
             wheel_cmd = np.clip(tau_mag - u, -c.wheel_max_torque_Nm, c.wheel_max_torque_Nm)
-            # on the bus: the reaction of the wheels' momentum change (motor minus friction)
-            self.torque_est = -(wheel_cmd - self.friction_Nm) + tau_rods
+            # on the bus over the next cycle, until the tachometers measure it: the motor
+            # torque's reaction (friction unknown) and the rods'
+            self.torque_est = -wheel_cmd + tau_rods
+            self._tau_rods = tau_rods
         self.wheel_cmd = wheel_cmd
         flags = () if g is None else tuple(name for name, on in (
             ("slewing", g.slewing), ("sun_keep_out", g.excluding), ("sun_alarm", g.alarm))
@@ -317,4 +347,4 @@ class FineAdcs:
 
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:
     """Orbit rate |r × v|/|r|² (rad/s): the LVLH frame's."""
-    return float(np.linalg.norm(np.cross(r, v))) / float(r @ r)
+    return float(np.linalg.norm(cross3(r, v))) / float(r @ r)

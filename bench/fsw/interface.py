@@ -82,6 +82,7 @@ class Commands:
     # actuator projection (logged beside the achieved torque)
     q_ref_eci_body: np.ndarray | None = None  # the guidance's commanded attitude
     flags: tuple[str, ...] = ()  # guidance states, e.g. ("slewing", "sun_keep_out")
+    note: str = ""  # a one-off remark for the event log (e.g. why the mode changed)
 
 
 class FlightSoftware(Protocol):

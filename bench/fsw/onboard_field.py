@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.astro.frames import R_ecef_eci, R_ecef_eci_gmst
+from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
+from bench.astro.frames import R3, R_ecef_eci, R_ecef_eci_gmst
 from bench.astro.time import Epoch
 from bench.geomag.models import load_field_model
 
@@ -29,10 +30,19 @@ class OnboardField:
         self.frame = config.frame
         model = load_field_model(config.model, config.degree)
         self.year = model.at_year(epoch.decimal_year, allow_extrapolation=True)
+        self._anchor: tuple[float, np.ndarray] | None = None
 
     def R_ecef_eci(self, t_s: float) -> np.ndarray:
-        e = self.epoch.plus_seconds(t_s)
-        return R_ecef_eci_gmst(e) if self.frame == "gmst" else R_ecef_eci(e)
+        """The onboard Earth rotation at t_s: the full model once a minute, in between its
+        rotation about the pole at the Earth's rate, R3(ω Δt) R(t0) (1.5e-10 rad at 60 s:
+        precession-nutation and the rate's change are that slow)."""
+        if self._anchor is None or abs(t_s - self._anchor[0]) > 60.0:
+            e = self.epoch.plus_seconds(t_s)
+            R = R_ecef_eci_gmst(e) if self.frame == "gmst" else R_ecef_eci(e)
+            self._anchor = (t_s, R)
+            return R
+        w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
+        return R3(w * (t_s - self._anchor[0])) @ self._anchor[1]
 
     def b_eci_T(self, t_s: float, r_eci_m: np.ndarray) -> np.ndarray:
         """Model field at onboard ECI position r (onboard frame), T."""

@@ -226,6 +226,8 @@ class Simulation:
         except Exception as exc:  # the flight code under test failed: end the run, say why
             raise Abort(f"flight software raised {type(exc).__name__} at t = {t_s:g} s: "
                         f"{exc}") from exc
+        if c.note:
+            self._log_event(t_s, "INFO", "fsw", c.note)
         if c.mode != self.mode:
             self._log_event(t_s, "INFO", "mode", f"{self.mode} -> {c.mode}")
             self.mode = c.mode

@@ -62,6 +62,7 @@ import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate, q_to_rotvec
+from bench.astro.vector import cross3
 
 # Default rate process noise. Unmodelled torque: the paper's Table IX worst case is the
 # residual magnetic torque, 50 uN m; on Ixx ≈ 3.8 kg m^2 that is a = 1.3e-5 rad/s^2. It is
@@ -308,9 +309,9 @@ def environment_torque(q_eci_body: np.ndarray, inertia_kgm2: np.ndarray,
     qc = q_conj(q_eci_body)
     if r_eci_m is not None:
         r = q_rotate(qc, r_eci_m)
-        tau += 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5 * np.cross(r, inertia_kgm2 @ r)
+        tau += 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5 * cross3(r, inertia_kgm2 @ r)
     if b_eci_T is not None and m_res_body_Am2 is not None:
-        tau += np.cross(m_res_body_Am2, q_rotate(qc, b_eci_T))
+        tau += cross3(m_res_body_Am2, q_rotate(qc, b_eci_T))
     return tau
 
 
@@ -357,7 +358,7 @@ def _derivative(q, w, J, Jinv, tau, h, env):
     qdot = 0.5 * q_mul(q, np.array([0.0, w[0], w[1], w[2]]))
     if env is not None:
         tau = tau + environment_torque(q, J, *env)
-    wdot = Jinv @ (tau - np.cross(w, J @ w + h))
+    wdot = Jinv @ (tau - cross3(w, J @ w + h))
     return qdot, wdot
 
 

@@ -1,32 +1,47 @@
 """Attitude guidance of the fine ADCS: the commanded attitude, rate and acceleration each cycle.
 
-    target (targets.py) → sun exclusion → slew limiter (slew.py) → sun exclusion → command
+    target (targets.py) → sun exclusion → slew limiter (slew.py) → slide round the cone
 
 1. The target's attitude at t and t + T from the onboard geometry (position, Sun, line of
    sight), each pushed out of the imagers' sun keep-out cone (sun_exclusion.py) when it lies
    inside: the nearest allowed attitude is held while the target crosses the cone, and the
    target resumes when it leaves. The target's rate is the difference of the two over T.
-2. The slew limiter moves the command to that attitude at no more than the slew rate and
+2. The slew limiter moves the command towards that attitude at no more than the slew rate and
    acceleration. A jump of the target (a new target, a crossing of the Sun by the target
    direction) restarts the limiter from the previous command, so the command is continuous.
-3. The command itself is pushed out of the cone once more: the limiter's shortest path may cut
-   across it.
+3. If the limiter's next step would take the boresight into the cone (its eigen-axis path
+   cuts across it), the command instead turns about the Sun direction — the boresight slides
+   along the cone's edge at the slew rate — the way round that brings it closer to the
+   target, until the direct path is clear. So the commanded boresight never enters the cone
+   and never jumps; the final keep-out projection only matters at the first cycle.
 
 Independent monitor (ADC-5.1): the sun sensor on the nadir face, beside the imagers, reads the
-cosine of the Sun's angle to the boresight. If it reads the Sun closer than ``alarm_deg``
-— the ephemeris-based keep-out failed (attitude or ephemeris wrong) — the guidance retreats
-to the last commanded attitude at which the sensor read the Sun farther than the keep-out
-(an inertial attitude, which the Sun's slow motion keeps clear), and resumes when the sensor
-has read clear for ``alarm_clear_s``.
+cosine of the Sun's angle to the boresight plus the Earth's albedo. The guidance subtracts the
+albedo it predicts (the sensor's model, docs/hardware.md, from the onboard attitude, position
+and ephemeris) and averages ``alarm_samples`` readings (the 1 % noise is ~2 deg near the
+boresight); if the average puts the Sun closer than ``alarm_rad`` — the ephemeris-based
+keep-out failed — it retreats to the last commanded attitude at which the sensor read the Sun
+outside the keep-out (an inertial attitude, which the Sun's slow motion keeps clear), and
+resumes when the sensor has read clear for ``alarm_clear_s``.
 """
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from bench.astro.quaternion import q_conj, q_mul, q_rotate, q_to_rotvec
+from bench.astro.constants import R_EARTH_M
+from bench.astro.quaternion import (
+    q_conj,
+    q_from_axis_angle,
+    q_from_rotvec,
+    q_mul,
+    q_rotate,
+    q_to_rotvec,
+)
+from bench.astro.vector import cross3
 from bench.fsw.guidance.slew import SlewLimiter
 from bench.fsw.guidance.sun_exclusion import exclude_sun
 from bench.fsw.guidance.targets import BORESIGHT_BODY, PointingTarget, reference_attitude
@@ -42,7 +57,8 @@ class GuidanceConfig:
     slew_rate_radps: float = 0.8 * DEG
     slew_accel_radps2: float = 6e-4
     keep_out_rad: float = 20.0 * DEG  # ADC-5's 15 deg + 5 deg for pointing/knowledge error
-    alarm_rad: float = 17.0 * DEG  # the sun sensor's independent trigger
+    alarm_rad: float = 15.0 * DEG  # the sun sensor's independent trigger (ADC-5's angle)
+    alarm_samples: int = 10  # readings averaged: 2 deg noise -> 0.6 deg
     alarm_clear_s: float = 60.0
 
 
@@ -62,27 +78,39 @@ class Guidance:
         self.target = target
         self.limiter = SlewLimiter(config.slew_rate_radps, config.slew_accel_radps2)
         self.q_cmd: np.ndarray | None = None
+        self.w_cmd = np.zeros(3)  # its rate, ECI
         self._q_tgt_prev: np.ndarray | None = None
         self._push = None
         self.q_clear: np.ndarray | None = None  # last command the sun sensor confirmed clear
         self.alarm_since: float | None = None
         self.clear_since: float | None = None
+        self._readings: deque = deque(maxlen=config.alarm_samples)
+        self._slide_sign = 0
 
     def command(self, target: PointingTarget) -> None:
         self.target = target
 
-    def sun_sensor(self, t_s: float, cos_angle: float | None) -> None:
-        """Feed the latest sun-sensor reading (None: no valid reading, Sun outside its field
-        of view or in eclipse, i.e. clear)."""
-        close = cos_angle is not None and cos_angle > math.cos(self.c.alarm_rad)
-        clear = cos_angle is None or cos_angle < math.cos(self.c.keep_out_rad)
+    def sun_sensor(self, t_s: float, cos_angle: float | None, albedo_pred: float) -> None:
+        """Feed the latest sun-sensor reading (None: no valid reading — the Sun outside its
+        field of view or eclipse — read as 0) and the albedo part the guidance predicts."""
+        self._readings.append(0.0 if cos_angle is None else cos_angle - albedo_pred)
+        if len(self._readings) < self._readings.maxlen:
+            return
+        mean = sum(self._readings) / len(self._readings)
+        close = mean > math.cos(self.c.alarm_rad)
+        clear = mean < math.cos(self.c.keep_out_rad)
         if close and self.alarm_since is None:
             self.alarm_since, self.clear_since = t_s, None
-        if self.alarm_since is not None and not close:
-            self.clear_since = t_s if self.clear_since is None else self.clear_since
-            if clear and t_s - self.clear_since >= self.c.alarm_clear_s:
-                self.alarm_since = self.clear_since = None
-        if clear and self.alarm_since is None and self.q_cmd is not None:
+        if self.alarm_since is not None:
+            if not clear:
+                self.clear_since = None
+            else:
+                self.clear_since = t_s if self.clear_since is None else self.clear_since
+                if t_s - self.clear_since >= self.c.alarm_clear_s:
+                    self.alarm_since = self.clear_since = None
+        # the retreat attitude: one where the Sun read well clear (10 deg beyond the keep-out)
+        if mean < math.cos(self.c.keep_out_rad + 10.0 * DEG) and self.alarm_since is None \
+                and self.q_cmd is not None:
             self.q_clear = self.q_cmd
 
     def _target_at(self, t_s: float, geometry: Geometry) -> tuple[np.ndarray, bool]:
@@ -95,6 +123,28 @@ class Guidance:
         if push is not None:
             self._push = push
         return q, active
+
+    def _inside(self, q: np.ndarray, sun: np.ndarray, tol: float = 0.0) -> bool:
+        return float(q_rotate(q, BORESIGHT_BODY) @ sun) > math.cos(self.c.keep_out_rad) + tol
+
+    def _slide(self, q_tgt: np.ndarray, sun: np.ndarray, dt_s: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Turn the previous command about the Sun direction towards the target's azimuth
+        round the Sun (the shorter way, kept while sliding), by at most one slew-rate step."""
+        def azimuth(q):
+            b = q_rotate(q, BORESIGHT_BODY)
+            return b - float(b @ sun) * sun
+        a, b = azimuth(self.q_cmd), azimuth(q_tgt)
+        phi = math.atan2(float(cross3(a, b) @ sun), float(a @ b))
+        if self._slide_sign == 0:
+            self._slide_sign = 1 if phi >= 0.0 else -1
+        step = self.c.slew_rate_radps * dt_s
+        # the kept direction: the remaining turn that way round, in (0, 2 pi)
+        turn = phi if self._slide_sign > 0 else -phi
+        turn = turn % (2.0 * math.pi)
+        angle = self._slide_sign * min(step, turn)
+        q = q_mul(q_from_axis_angle(sun, angle), self.q_cmd)
+        return q, (angle / dt_s) * sun
 
     def step(self, t_s: float, dt_s: float, q_eci_est: np.ndarray, geometry: Geometry
              ) -> GuidanceOutput:
@@ -116,7 +166,37 @@ class Guidance:
         self._q_tgt_prev = q0
         q, w, wdot = self.limiter.step(q0, w_tgt_eci, dt_s)
         sun = geometry(t_s)[2]
+        sliding = self.q_cmd is not None and self._inside(q, sun) and \
+            not self._inside(self.q_cmd, sun, tol=1e-6)  # on the edge counts as outside
+        if sliding:
+            q, w = self._slide(q0, sun, dt_s)
+            wdot = np.zeros(3)
+            self.limiter.reset(q, q0, keep_speed=True)
+        else:
+            self._slide_sign = 0
+        if self.q_cmd is not None:
+            # a rate the spacecraft cannot reach within the step (a turn of the slew axis:
+            # into a slide, out of it, a new target mid-slew) is approached at the
+            # acceleration limit, the command following the rate actually commanded
+            dw = w - self.w_cmd
+            lim = 1.05 * self.c.slew_accel_radps2 * dt_s
+            n = float(np.linalg.norm(dw))
+            if n > lim:
+                q = q_mul(q_from_rotvec(self.w_cmd * dt_s), self.q_cmd)
+                w = self.w_cmd + dw * (lim / n)
+                wdot = (w - self.w_cmd) / dt_s
+                self.limiter.reset(q, q0, keep_speed=True)
         q, excl2, _ = exclude_sun(q, BORESIGHT_BODY, sun, self.c.keep_out_rad, self._push)
-        self.q_cmd = q
-        return GuidanceOutput(q, w, wdot, self.limiter.slewing, excl or excl2,
-                              self.alarm_since is not None)
+        self.q_cmd, self.w_cmd = q, w
+        return GuidanceOutput(q, w, wdot, self.limiter.slewing or sliding,
+                              excl or excl2 or sliding, self.alarm_since is not None)
+
+
+def predicted_albedo(boresight_eci: np.ndarray, r_eci_m: np.ndarray, sun_eci_unit: np.ndarray,
+                     albedo: float = 0.3) -> float:
+    """The sun sensor's albedo input as its model gives it (docs/hardware.md, sun sensor):
+    a (R⊕/|r|)² max(0, n̂·(−r̂)) max(0, r̂·ŝ), the normal n̂ = the boresight."""
+    rn = float(np.linalg.norm(r_eci_m))
+    u = np.asarray(r_eci_m) / rn
+    return albedo * (R_EARTH_M / rn) ** 2 * max(0.0, -float(boresight_eci @ u)) * \
+        max(0.0, float(u @ sun_eci_unit))

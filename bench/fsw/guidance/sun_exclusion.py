@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from bench.astro.quaternion import q_from_axis_angle, q_mul, q_rotate
+from bench.astro.vector import cross3
 
 _DEGENERATE = math.sin(0.5 * math.pi / 180.0)
 
@@ -42,14 +43,14 @@ def exclude_sun(q_eci_body: np.ndarray, boresight_body: np.ndarray, sun_eci_unit
         else:
             e = np.zeros(3)
             e[int(np.argmin(np.abs(s)))] = 1.0
-            d = np.cross(s, e)
+            d = cross3(s, e)
         nd = float(np.linalg.norm(d))
     d = d / nd
     b_new = math.cos(keep_out_rad) * s + math.sin(keep_out_rad) * d
-    axis = np.cross(b, b_new)
+    axis = cross3(b, b_new)
     na = float(np.linalg.norm(axis))
     if na < 1e-12:  # b on the Sun exactly: turn about d x s (its perpendicular)
-        axis = np.cross(s, d)
+        axis = cross3(s, d)
         na = float(np.linalg.norm(axis))
     angle = math.acos(min(1.0, max(-1.0, float(b @ b_new))))
     return q_mul(q_from_axis_angle(axis / na, angle), q_eci_body), True, d

@@ -23,6 +23,7 @@ import numpy as np
 
 from bench.astro.frames import R_eci_lvlh
 from bench.astro.quaternion import R_to_q, q_from_euler321, q_mul, q_normalize
+from bench.astro.vector import cross3
 
 KINDS = ("lvlh", "inertial", "sun", "cubesat")
 DEG = math.pi / 180.0
@@ -97,15 +98,15 @@ def two_axis_attitude(primary_body: np.ndarray, primary_eci: np.ndarray,
     secondary is taken."""
     def triad(a, b):
         a = a / np.linalg.norm(a)
-        c = np.cross(a, b)
+        c = cross3(a, b)
         nc = float(np.linalg.norm(c))
         if nc < 1e-9:  # degenerate: any direction perpendicular to a
             e = np.zeros(3)
             e[int(np.argmin(np.abs(a)))] = 1.0
-            c = np.cross(a, e)
+            c = cross3(a, e)
             nc = float(np.linalg.norm(c))
         c = c / nc
-        return np.column_stack((a, c, np.cross(a, c)))
+        return np.column_stack((a, c, cross3(a, c)))
     R = triad(np.asarray(primary_eci, float), np.asarray(secondary_eci, float)) @ \
         triad(np.asarray(primary_body, float), np.asarray(secondary_body, float)).T
     return R_to_q(R)

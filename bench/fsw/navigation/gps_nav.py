@@ -48,10 +48,15 @@ def _rk4(r, v, dt):
 
 
 def propagate_state(r, v, P, dt_s, config: GpsNavConfig):
-    """Propagate state and covariance by dt_s (either sign) in steps of <= max_step_s."""
+    """Propagate state and covariance by dt_s (either sign) in steps of <= max_step_s; with
+    P None the state only."""
     n = max(1, int(np.ceil(abs(dt_s) / config.max_step_s)))
     h = dt_s / n
     q = config.accel_noise_mps2**2
+    if P is None:
+        for _ in range(n):
+            r, v = _rk4(r, v, h)
+        return r, v, None
     for _ in range(n):
         rn = np.linalg.norm(r)
         u = r / rn
@@ -76,6 +81,7 @@ class GpsNavigator:
         self.r_eci_m = np.zeros(3)
         self.v_eci_mps = np.zeros(3)
         self.P = np.eye(6)
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # state_at since the fix
 
     @property
     def initialised(self) -> bool:
@@ -101,6 +107,7 @@ class GpsNavigator:
         R = np.diag([c.sigma_pos_m**2] * 3 + [c.sigma_vel_mps**2] * 3)
         if not self.initialised:
             self.t_s, self.r_eci_m, self.v_eci_mps, self.P = t_s, z_r, z_v, R.copy()
+            self._cache = {}
             return
         r, v, P = propagate_state(self.r_eci_m, self.v_eci_mps, self.P, t_s - self.t_s, c)
         K = P @ np.linalg.inv(P + R)
@@ -109,11 +116,17 @@ class GpsNavigator:
         I_K = np.eye(6) - K
         self.P = I_K @ P @ I_K.T + K @ R @ K.T
         self.t_s, self.r_eci_m, self.v_eci_mps = t_s, x[:3], x[3:]
+        self._cache = {}
 
     def state_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Onboard ECI position and velocity at t_s (propagated from the last fix)."""
         if not self.initialised:
             raise RuntimeError("no GPS fix yet")
-        r, v, _ = propagate_state(self.r_eci_m, self.v_eci_mps, np.zeros((6, 6)),
-                                  t_s - self.t_s, self.config)
-        return r, v
+        hit = self._cache.get(t_s)
+        if hit is None:
+            if len(self._cache) > 8:  # the flight software asks for a few instants a cycle
+                self._cache.clear()
+            r, v, _ = propagate_state(self.r_eci_m, self.v_eci_mps, None, t_s - self.t_s,
+                                      self.config)
+            hit = self._cache[t_s] = (r, v)
+        return hit[0].copy(), hit[1].copy()

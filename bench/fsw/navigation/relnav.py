@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bench.astro.vector import cross3
+
 # LVLH components -> Hill components (x_H = -z, y_H = x, z_H = -y)
 _M = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 _M6 = np.block([[_M, np.zeros((3, 3))], [np.zeros((3, 3)), _M]])
@@ -100,9 +102,9 @@ class RelativeNavigator:
         u_hat = d / rng
         a = np.zeros(3)
         a[int(np.argmin(np.abs(u_hat)))] = 1.0
-        e1 = np.cross(u_hat, a)
+        e1 = cross3(u_hat, a)
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(u_hat, e1)
+        e2 = cross3(u_hat, e1)
         E = np.vstack([e1, e2])
         z = E @ np.asarray(u_lvlh, float)
         H = np.hstack([E / rng, np.zeros((2, 3))])
