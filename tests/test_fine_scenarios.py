@@ -50,6 +50,12 @@ def test_fine_slews_complete_in_time_under_the_rate_limit():
 
 
 @pytest.mark.slow
+def test_inertial_hold_and_sun_pointing():
+    result = _run("fine_targets_v1")
+    assert not _failed(result), _failed(result)
+
+
+@pytest.mark.slow
 def test_sun_exclusion_holds_and_pointing_resumes():
     result = _run("fine_sun_exclusion_v1")
     assert not _failed(result), _failed(result)

@@ -6,7 +6,9 @@ A target is a ground command (a scenario ``target`` event) with one of four kind
   offset ``euler321_deg`` (3-2-1 angles of the body from LVLH; default none: imagers nadir);
 - ``inertial``: a fixed ``q_eci_body`` (scalar first) or ``euler321_deg`` from the ECI axes;
 - ``sun``: the body axis ``axis_body`` (default −z, the face opposite the imagers: never the
-  imager boresight) on the Sun, body +y as close as possible to LVLH +y (−orbit normal);
+  imager boresight) on the Sun, body +y (+x if the axis is near ±y) as close as possible to
+  LVLH +y (−orbit normal). With −z on the Sun the star tracker (30° from −z) sits on the edge
+  of its own 30° sun exclusion;
 - ``cubesat``: the imager boresight (+z) on the line of sight to the CubeSat, body −y as
   close as possible to the zenith, which turns the star tracker (boresight (0, −0.5, −0.866),
   30° from −z towards −y) 30° above the horizon whenever the CubeSat is off the vertical,
@@ -123,7 +125,9 @@ def reference_attitude(target: PointingTarget, r_eci_m: np.ndarray, v_eci_mps: n
     if target.kind == "inertial":
         return target.q_fixed
     if target.kind == "sun":
-        return two_axis_attitude(target.axis_body, sun_eci_unit,
-                                 np.array([0.0, 1.0, 0.0]), R_lvlh[:, 1])
+        # secondary: body +y (body +x if the Sun axis is near ±y) towards LVLH +y
+        y = np.array([0.0, 1.0, 0.0])
+        second = y if abs(float(target.axis_body @ y)) < 0.9 else np.array([1.0, 0.0, 0.0])
+        return two_axis_attitude(target.axis_body, sun_eci_unit, second, R_lvlh[:, 1])
     return two_axis_attitude(BORESIGHT_BODY, los_eci_unit, np.array([0.0, -1.0, 0.0]),
                              -R_lvlh[:, 2])
