@@ -26,6 +26,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numba import cfunc, types
 
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
 from bench.sim import gravity_kernel as gk
@@ -134,9 +135,21 @@ def _release(index: int) -> None:
     gk.REGISTRY[index] = 0
 
 
+@cfunc(types.float64())
+def _no_clock():
+    """MuJoCo timer callback that reads no clock (mjData.timer durations stay 0)."""
+    return 0.0
+
+
 def _install_callback() -> None:
     if mujoco.get_mjcb_passive() is not gk.CALLBACK.ctypes:
         mujoco.set_mjcb_passive(gk.CALLBACK.ctypes)
+    # With no timer callback, mujoco 4.0.1 reads a clock around every pipeline stage for its
+    # profiler (mjData.timer): ~20 % of a bare mj_step of this model on the 2-core machine
+    # (docs/performance.md). Nothing in the bench reads mjData.timer; a timer set by the user
+    # before the first Plant is kept.
+    if mujoco.get_mjcb_time() is None:
+        mujoco.set_mjcb_time(_no_clock.ctypes)
 
 
 class Plant:
