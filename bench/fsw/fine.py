@@ -178,6 +178,7 @@ class FineAdcs:
         self.dumping = False
         self.mode = "FINE_POINT"
         self._sun_cache: tuple[float, np.ndarray] | None = None
+        self._env_grid: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # cycle -> (r, b)
 
     def command_mode(self, mode: str) -> None:
         self.mode = mode
@@ -210,6 +211,7 @@ class FineAdcs:
         for fix in meas.gps:
             if fix.valid:
                 self.nav.update(fix.t_s, fix.r_ecef_m, fix.v_ecef_mps)
+                self._env_grid.clear()
                 if self.gains is None:
                     n = math.sqrt(MU_EARTH_M3PS2 / float(np.linalg.norm(self.nav.r_eci_m)) ** 3)
                     self.gains = design_pd_gains(self.J, n, self.c.disturbance_torque_Nm,
@@ -271,9 +273,33 @@ class FineAdcs:
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.propagate(t, self.torque_est, self.h_w)
             return
-        r, _ = self.nav.state_at(t)
-        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r,
-                            b_eci_T=self.field.b_eci_T(t, r))
+        r, b = self._position_and_field(t)
+        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b)
+
+    def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Onboard position and model field at t for the filter's torque models, interpolated
+        linearly between the whole cycles around t (the tracker's 5 Hz time tags fall in
+        between): the chord of the orbit is < 1 m from the arc over a 1 s cycle and the
+        field's direction turns ~1e-3 rad per second, so the gravity-gradient and dipole
+        torques are unchanged to ~1e-10 N m, while the orbit and the field model are
+        evaluated once a cycle instead of at every tracker reading."""
+        k = math.floor(t / self.T + 1e-9)
+        w = t / self.T - k
+        r0, b0 = self._grid(k)
+        if w < 1e-9:
+            return r0, b0
+        r1, b1 = self._grid(k + 1)
+        return (1.0 - w) * r0 + w * r1, (1.0 - w) * b0 + w * b1
+
+    def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        hit = self._env_grid.get(k)
+        if hit is None:
+            if len(self._env_grid) > 4:
+                self._env_grid.clear()
+            t = k * self.T
+            r, _ = self.nav.state_at(t)
+            hit = self._env_grid[k] = (r, self.field.b_eci_T(t, r))
+        return hit
 
     def _sun_eci_m(self, t: float) -> np.ndarray:
         """Onboard solar ephemeris: the Almanac's low-precision formula (0.01 deg) in the mean

@@ -23,7 +23,15 @@ import numpy as np
 
 from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh
-from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate, q_to_R
+from bench.astro.quaternion import (
+    R_to_q,
+    error_angles_321,
+    q_conj,
+    q_mul,
+    q_rotate,
+    q_to_R,
+    q_to_rotvec,
+)
 from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
@@ -353,7 +361,8 @@ class Simulation:
         if est is None:
             return {"est_q_eci_body": np.full(4, np.nan), "est_w_body_radps": NAN3,
                     "est_err_321_rad": NAN3, "est_sigma_321_rad": NAN3,
-                    "est_sigma_w_radps": NAN3, "est_nis": np.nan, "nav_pos_err_m": np.nan,
+                    "est_sigma_w_radps": NAN3, "est_nis": np.nan, "est_nees": np.nan,
+                    "nav_pos_err_m": np.nan,
                     "nav_vel_err_mps": np.nan}
         q_est = np.asarray(est.q_eci_body, dtype=float)
         x = {"est_q_eci_body": q_est,
@@ -362,6 +371,11 @@ class Simulation:
              "est_sigma_321_rad": np.asarray(est.sigma_att_rad, dtype=float),
              "est_sigma_w_radps": np.asarray(est.sigma_w_radps, dtype=float),
              "est_nis": float(est.nis), "nav_pos_err_m": np.nan, "nav_vel_err_mps": np.nan}
+        # attitude NEES with the reported 1-sigma (the covariance's diagonal): the error
+        # rotation vector of q_est^-1 q_true in body axes, normalised per axis
+        sig = np.asarray(est.sigma_att_rad, dtype=float)
+        err = q_to_rotvec(q_mul(q_conj(q_est), truth.q_eci_body))
+        x["est_nees"] = float(np.sum((err / sig) ** 2)) if np.all(sig > 0) else np.nan
         if est.r_ecef_m is not None:
             R, r, v = truth.R_ecef_eci, truth.r_eci_m, truth.v_eci_mps
             r_ecef = R @ r
@@ -399,7 +413,8 @@ class Simulation:
             tm.write("/fsw/estimate", t, {
                 "q_eci_body": x["est_q_eci_body"], "w_body_radps": x["est_w_body_radps"],
                 "sigma_att_rad": x["est_sigma_321_rad"],
-                "sigma_w_radps": x["est_sigma_w_radps"], "nis": x["est_nis"]})
+                "sigma_w_radps": x["est_sigma_w_radps"], "nis": x["est_nis"],
+                "nees_att": x["est_nees"]})
         tm.write("/errors", t, {
             "attitude_error_321_rad": x["att_err_321_rad"],
             "estimation_error_321_rad": x["est_err_321_rad"],

@@ -92,6 +92,9 @@ CHANNELS: tuple[Channel, ...] = (
         Field("sigma_att_rad", V, "rad", "body", "1-sigma attitude error angles"),
         Field("sigma_w_radps", V, "rad/s", "body", "1-sigma rate error"),
         Field("nis", D, "", "", "normalised innovation squared of the last update"),
+        Field("nees_att", D, "", "", "attitude NEES against truth with the reported sigmas "
+                                     "(diagonal): sum of (error rotation vector / sigma)^2, "
+                                     "body axes; chi-square 3 dof when consistent"),
     ), "flight-software estimate"),
     Channel("/errors", "Errors", (
         Field("attitude_error_321_rad", V, "rad", "roll, pitch, yaw",

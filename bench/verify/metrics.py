@@ -85,6 +85,14 @@ def _target_settle_time(threshold_rad: float):
     return f
 
 
+def _mean_column(column: str):
+    def f(h: History, idx: np.ndarray) -> float:
+        values = h[column][idx]
+        values = values[np.isfinite(values)]
+        return float(np.mean(values)) if values.size else float("nan")
+    return f
+
+
 def _min_column(column: str):
     def f(h: History, idx: np.ndarray) -> float:
         return float(np.nanmin(h[column][idx]))
@@ -114,6 +122,10 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
            "largest per-axis attitude determination error: max of |3-2-1 angles of "
            "q_est^-1 q_true| (the estimate's frame is the FSW's onboard inertial frame)",
            _max_abs_axis("est_err_321_rad")),
+    Metric("mean_attitude_nees", "dimensionless",
+           "mean over the window of the attitude NEES against truth with the estimate's "
+           "reported 1-sigma per axis (chi-square, 3 degrees of freedom: 3 when consistent)",
+           _mean_column("est_nees")),
     Metric("p95_nav_position_error", "length",
            "95th percentile of |onboard - true| position (ECEF) over the window",
            _percentile("nav_pos_err_m", 95.0)),
