@@ -1,11 +1,11 @@
 """The mode manager (bench.fsw.adcs:Adcs) in closed loop: its fall-backs from FINE_POINT.
 
-Short runs of fine_slew_v1 (star tracker clear of the Sun) flown by the full ADCS from FINE_POINT, with a fault injected:
-the star tracker dropping out (fall-back to COARSE_POINT once the timeout has passed, the
-coarse filter starting from the fine estimate) and a stuck wheel (the tachometers stop
-following the command: fall-back after `wheel_fault_s`). The expected times follow from the
-configured timeouts; the full chain separation -> FINE_POINT is mode_sequence_v1
-(tests/test_fine_scenarios.py).
+Short runs of fine_slew_v1 (star tracker clear of the Sun) flown by the full ADCS from
+FINE_POINT, with a fault injected: the star tracker dropping out (fall-back to COARSE_POINT
+once the timeout has passed, the coarse filter starting from the fine estimate) and a stuck
+wheel (the tachometers stop following the command: fall-back after `wheel_fault_s`). The
+expected times follow from the configured timeouts; the full chain separation -> FINE_POINT
+is mode_sequence_v1 (tests/test_fine_scenarios.py).
 """
 
 from pathlib import Path

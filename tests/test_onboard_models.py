@@ -40,3 +40,37 @@ def test_onboard_sun_is_the_truth_sun_less_the_precession_since_j2000():
         # the two directions is at most that (for the Sun on the ecliptic, about it)
         assert angle <= 50.3 / 3600.0 * years * 1.02
         assert angle >= 50.3 / 3600.0 * years * math.cos(math.radians(23.44)) * 0.98
+
+
+def test_onboard_dynamic_pressure_shape_follows_the_truth_atmosphere():
+    """The fine filter's torque-bias scale, ρ v_rel² relative to 500 km, against the truth's
+    banded exponential atmosphere (Vallado Table 8-4) and its co-rotating wind along a
+    circular 51.6° orbit: the 13 km the geodetic height gains from the equator to 51.6° take
+    18 % off the density, and the
+    single 63.8 km scale height follows the table's bands (60.8 / 71.8 km either side of
+    500 km) within 2 %."""
+    from bench.astro.constants import MU_EARTH_M3PS2, R_EARTH_M
+    from bench.astro.frames import ecef_to_geodetic, eci_to_ecef
+    from bench.environment.atmosphere import ExponentialAtmosphereConfig, density_kgpm3
+    from bench.environment.disturbances import v_rel_eci_mps
+    from bench.fsw.fine import dynamic_pressure_ratio
+
+    a = R_EARTH_M + 500e3
+    n = math.sqrt(MU_EARTH_M3PS2 / a ** 3)
+    inc = math.radians(51.6)
+    ratios, truths = [], []
+    for t in np.arange(0.0, 2 * math.pi / n, 60.0):
+        u = n * t
+        r = a * np.array([math.cos(u), math.sin(u) * math.cos(inc), math.sin(u) * math.sin(inc)])
+        v = a * n * np.array([-math.sin(u), math.cos(u) * math.cos(inc),
+                              math.cos(u) * math.sin(inc)])
+        e = EPOCH.plus_seconds(float(t))
+        r_ecef, _ = eci_to_ecef(e, r, v)
+        ratios.append(dynamic_pressure_ratio(r_ecef, r, v, 63.8e3))
+        _, _, h = ecef_to_geodetic(r_ecef)
+        vr = v_rel_eci_mps(r, v)
+        truths.append(density_kgpm3(h, ExponentialAtmosphereConfig()) * float(vr @ vr))
+    ratios, truths = np.array(ratios), np.array(truths)
+    assert ratios.max() / ratios.min() > 1.2  # the shape is there to be followed
+    shape = truths / truths.mean() * ratios.mean()
+    assert np.max(np.abs(ratios / shape - 1.0)) < 0.02

@@ -8,17 +8,20 @@ tracker as measurement: the tracker's GCRF quaternion of its own frame, mapped t
 through the nominal mount, gives the attitude error ``δθ_meas = log(q̂⁻¹ ⊗ q_meas)`` with H
 = [I 0] and R the tracker's noise (15", 15", 70" 1σ about its x, y, z, Table IV) rotated
 into body axes. The propagation over each cycle knows the wheels' reaction on the bus as the
-tachometers measured it, −Δh_w/T (motor torque, friction, speed limits and all), the measured
-wheel momentum, the rods' torque, gravity gradient and the calibrated residual dipole; the
-torque-bias states (aerodynamic torque, nearly constant in the body while LVLH is held) and
-the dipole-error states (the calibration's error, whose torque turns with the field) absorb
-the rest, learnt while the
-tracker is valid. No gyro (the paper's design): the rate is estimated, and a tracker outage
-(sun or Earth in its exclusion cone) is flown through by propagating. With the commanded
-torque alone a few minutes of outage let the estimate drift by tens of degrees while the
-wheels' friction acted (measured on fine_nadir_v1); a low-passed friction estimate
-(command − Δh_w/T) lagged the Coulomb friction's sign flips when a wheel crossed zero speed
-during slews (1.5 deg in 40 s of outage on fine_sun_exclusion_v1).
+tachometers measured it, −Δh_w/T (motor torque, friction, speed limits and all), the
+measured wheel momentum, the rods' torque, gravity gradient and the calibrated residual
+dipole; the torque-bias states (the aerodynamic torque, nearly constant in the body while
+LVLH is held, multiplied by its dynamic pressure's known change along the orbit — 23 % peak
+to peak on fine_nadir_v1's orbit, from the height above the ellipsoid,
+`dynamic_pressure_ratio`) and the dipole-error states (the calibration's error, whose torque
+turns with the field) absorb the rest, learnt while the tracker is valid. No gyro (the
+paper's design): the rate is estimated, and a tracker outage (sun or Earth in its exclusion
+cone) is flown through by propagating. With the commanded torque alone a few minutes of
+outage let the estimate drift by tens of degrees while the wheels' friction acted (measured
+on fine_nadir_v1); a low-passed friction estimate (command − Δh_w/T) lagged the Coulomb
+friction's sign flips when a wheel crossed zero speed during slews (1.5 deg in 40 s of
+outage on fine_sun_exclusion_v1); an unscaled bias let fine_nadir_v1's ~950 s outage end
+0.51-0.65 deg off over three noise seeds, the scaled one 0.34-0.49 deg.
 
 Control. ``u = −Kp 2 sgn(q_e0) q_e,vec − Kd (ω̂ − ω_cmd)`` (Eqs 61-63) with the paper's
 gains (`gains.design_pd_gains`, Eqs 19-35 corrected: a three-axis torque is what the wheels
@@ -49,8 +52,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from bench.astro.constants import MU_EARTH_M3PS2
-from bench.astro.frames import R_eci_lvlh
+from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
+from bench.astro.frames import R_eci_lvlh, ecef_to_geodetic
 from bench.astro.quaternion import q_conj, q_mul, q_rotate, q_to_R
 from bench.astro.sun_almanac import sun_mod_m
 from bench.astro.time import Epoch
@@ -92,6 +95,9 @@ class Config:
     # the propagation through its outages
     torque_bias_sigma_Nm: float = 1e-5
     torque_bias_noise_Nm_rts: float = 1e-8
+    # ... scaled by the dynamic pressure's known change along the orbit (density scale height
+    # at 500 km, Vallado Table 8-4); 0 = no scaling (the bias constant in the body)
+    aero_scale_height_km: float = 63.8
     # and states for the residual dipole's calibration error (P0 sigma, A m^2)
     dipole_error_sigma_Am2: float = 0.3
     onboard_field_model: str = "WMM2020"
@@ -273,32 +279,37 @@ class FineAdcs:
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.propagate(t, self.torque_est, self.h_w)
             return
-        r, b = self._position_and_field(t)
-        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b)
+        r, b, scale = self._position_and_field(t)
+        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b,
+                            torque_bias_scale=scale)
 
-    def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Onboard position and model field at t for the filter's torque models, interpolated
         linearly between the whole cycles around t (the tracker's 5 Hz time tags fall in
         between): the chord of the orbit is < 1 m from the arc over a 1 s cycle and the
         field's direction turns ~1e-3 rad per second, so the gravity-gradient and dipole
         torques are unchanged to ~1e-10 N m, while the orbit and the field model are
-        evaluated once a cycle instead of at every tracker reading."""
+        evaluated once a cycle instead of at every tracker reading. Third: the torque-bias
+        states' scale, `dynamic_pressure_ratio`."""
         k = math.floor(t / self.T + 1e-9)
         w = t / self.T - k
-        r0, b0 = self._grid(k)
+        r0, b0, s0 = self._grid(k)
         if w < 1e-9:
-            return r0, b0
-        r1, b1 = self._grid(k + 1)
-        return (1.0 - w) * r0 + w * r1, (1.0 - w) * b0 + w * b1
+            return r0, b0, s0
+        r1, b1, s1 = self._grid(k + 1)
+        return (1.0 - w) * r0 + w * r1, (1.0 - w) * b0 + w * b1, (1.0 - w) * s0 + w * s1
 
-    def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+    def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
         hit = self._env_grid.get(k)
         if hit is None:
             if len(self._env_grid) > 4:
                 self._env_grid.clear()
             t = k * self.T
-            r, _ = self.nav.state_at(t)
-            hit = self._env_grid[k] = (r, self.field.b_eci_T(t, r))
+            r, v = self.nav.state_at(t)
+            r_ecef, _ = self.nav.to_ecef(t, r, v)
+            H = self.c.aero_scale_height_km * 1e3
+            scale = dynamic_pressure_ratio(r_ecef, r, v, H) if H > 0 else 1.0
+            hit = self._env_grid[k] = (r, self.field.b_eci_T(t, r), scale)
         return hit
 
     def _sun_eci_m(self, t: float) -> np.ndarray:
@@ -369,6 +380,20 @@ class FineAdcs:
         r, v = self.nav.state_at(t)
         rho = self.relnav.rho_at(t, _mean_motion(r, v))
         return replace(est, target_rel_eci_m=R_eci_lvlh(r, v) @ rho)
+
+
+def dynamic_pressure_ratio(r_ecef_m: np.ndarray, r_eci_m: np.ndarray, v_eci_mps: np.ndarray,
+                           scale_height_m: float, h_ref_m: float = 500e3,
+                           v_ref_mps: float = 7600.0) -> float:
+    """The aerodynamic torque's known shape along the orbit, ρ v_rel² relative to a reference:
+    an exponential density in the height above the WGS-84 ellipsoid (13 km higher at 51.6°
+    latitude than at the equator on a circular orbit: 18 % less density at a 64 km scale
+    height) and the speed relative to the co-rotating atmosphere, v − ω⊕ × r (Vallado
+    §8.6.2). The torque-bias states, multiplied by it, stand for the aerodynamic torque at
+    the reference."""
+    _, _, h = ecef_to_geodetic(r_ecef_m)
+    v_rel = np.asarray(v_eci_mps, float) - cross3((0.0, 0.0, W_EARTH_ERA_RADPS), r_eci_m)
+    return math.exp(-(h - h_ref_m) / scale_height_m) * float(v_rel @ v_rel) / v_ref_mps ** 2
 
 
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:

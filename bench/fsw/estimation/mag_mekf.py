@@ -260,7 +260,8 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
                           b_body_T: np.ndarray | None = None,
                           m_res_body_Am2: np.ndarray | None = None,
                           n_state: int = 6, torque_slice: slice | None = None,
-                          dipole_slice: slice | None = None) -> np.ndarray:
+                          dipole_slice: slice | None = None,
+                          torque_bias_scale: float = 1.0) -> np.ndarray:
     """F (n x n) of the linearised error dynamics ``ẋ = F x``, x = [δθ, δω(, δτ_b)] (Eq. 60, fixed).
 
     ``δθ̇ = −[ω×] δθ + δω`` (body-referenced error, q = q̂ ⊗ δq) and, from
@@ -294,7 +295,7 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
         dtau += skew(np.asarray(m_res_body_Am2, dtype=float)) @ skew(np.asarray(b_body_T, float))
     F[3:6, 0:3] = Jinv @ dtau
     if torque_slice is not None:
-        F[3:6, torque_slice] = Jinv
+        F[3:6, torque_slice] = Jinv * torque_bias_scale
     if dipole_slice is not None and b_body_T is not None:  # τ = m × b: ∂τ/∂m = −[b×]
         F[3:6, dipole_slice] = -Jinv @ skew(np.asarray(b_body_T, dtype=float))
     return F
@@ -478,14 +479,17 @@ class MagMekf:
     def propagate(self, t_s: float, torque_body_Nm: np.ndarray | None = None,
                   h_wheels_body_Nms: np.ndarray | None = None, *,
                   r_eci_m: np.ndarray | None = None,
-                  b_eci_T: np.ndarray | None = None) -> MagMekfState:
+                  b_eci_T: np.ndarray | None = None,
+                  torque_bias_scale: float = 1.0) -> MagMekfState:
         """Predict the estimate and covariance from ``state.t_s`` to ``t_s``.
 
         torque_body_Nm: the known external torque (e.g. commanded rod dipole × model field),
         held over the interval; h_wheels_body_Nms: the wheel momentum, body axes (zero in
         coarse mode). r_eci_m (onboard position) adds the gravity-gradient torque, b_eci_T
         (model field) the torque of the calibrated residual dipole; both held over the
-        interval, both following the attitude; the torque bias (if estimated) is added.
+        interval, both following the attitude; the torque bias (if estimated) is added,
+        times ``torque_bias_scale`` (1, or a known shape of the torque the bias stands for:
+        the fine ADCS's dynamic-pressure ratio for the aerodynamic torque).
         The estimate is integrated by RK4 and P by Φ = exp(F dt) with Van Loan's Qd on
         each sub-step of at most ``config.max_substep_s`` (paper Eqs 50-52, with the
         fixed Eq. 60), F evaluated at the sub-step's mean rate.
@@ -508,7 +512,7 @@ class MagMekf:
             m_res = (np.zeros(3) if m_res is None else m_res) + s.dipole_error_Am2
         env = _env(r_eci_m, b_eci_T, m_res)
         if ts_ is not None:
-            tau = tau + s.torque_bias_Nm
+            tau = tau + torque_bias_scale * s.torque_bias_Nm
         for _ in range(n):
             q_next, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h, env)
             # F at the sub-step's mid rate: Φ is then second-order accurate in the step.
@@ -517,7 +521,8 @@ class MagMekf:
                 0.5 * (w + w_next), self._J, h, self._Jinv,
                 r_body_m=None if r_eci_m is None else q_rotate(qc, r_eci_m),
                 b_body_T=None if b_eci_T is None else q_rotate(qc, b_eci_T),
-                m_res_body_Am2=m_res, n_state=nx, torque_slice=ts_, dipole_slice=ds_)
+                m_res_body_Am2=m_res, n_state=nx, torque_slice=ts_, dipole_slice=ds_,
+                torque_bias_scale=torque_bias_scale)
             Phi, Qd = discretize(F, self._Qc, step)
             P = Phi @ P @ Phi.T + Qd
             q, w = q_next, w_next
