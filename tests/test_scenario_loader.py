@@ -221,7 +221,23 @@ BAD = [
                                                    "target": "DETUMBLE", "value": 1}]),
         "events[0].value", "expected no value for a mode event"),
     Bad("unknown event action", put("events", [EVENT | {"action": "explode"}]),
-        "events[0].action", "expected one of mode, set, fault"),
+        "events[0].action", "expected one of mode, set, fault, target"),
+    Bad("unknown pointing target", put("events", [{"t_s": 1.0, "action": "target",
+                                                   "target": "moon"}]),
+        "events[0].target", "expected one of lvlh, inertial, sun, cubesat"),
+    Bad("inertial target without an attitude", put("events", [
+        {"t_s": 1.0, "action": "target", "target": "inertial"}]),
+        "events[0].value", "an inertial target needs q_eci_body or euler321_deg"),
+    Bad("unknown key of a target", put("events", [
+        {"t_s": 1.0, "action": "target", "target": "lvlh", "value": {"yaw_deg": 3.0}}]),
+        "events[0].value.yaw_deg", "unknown for a lvlh target; expected euler321_deg"),
+    Bad("sun target on the imagers", put("events", [
+        {"t_s": 1.0, "action": "target", "target": "sun",
+         "value": {"axis_body": [0.0, 0.0, 1.0]}}]),
+        "events[0].value.axis_body", "the imager boresight (+z) must not be pointed at"),
+    Bad("cubesat target without a CubeSat", put("events", [
+        {"t_s": 1.0, "action": "target", "target": "cubesat"}]),
+        "events[0].target", "expected cubesat.enabled = true"),
     # checks
     Bad("unknown metric", put("checks.0.metric", "pointing_error"), "checks[0].metric",
         "unknown metric; expected one of: "),
