@@ -205,3 +205,33 @@ def test_sun_sensor_alarm_retreats_to_the_last_clear_attitude():
 def test_xyzw_helpers_round_trip():  # the scipy reference above relies on the conversion
     q = _unit([0.3, -0.2, 0.5, 0.7])
     assert np.allclose(q_from_xyzw(q_to_xyzw(q)), q)
+
+
+def test_a_slew_across_the_sun_slides_round_the_cone():
+    """Inertial target 40 deg on the far side of the Sun from the start: the shortest path
+    passes through the Sun. The commanded boresight never enters the 20 deg cone, the command
+    never moves faster than the slew rate (plus 5 %), and it ends on the target."""
+    sun = np.array([1.0, 0.0, 0.0])
+    geo = _geometry(sun)
+
+    def boresight_at(angle):  # +z on the x-y great circle, `angle` from the Sun
+        return q_from_rotvec(_rotvec_z_to(np.array([math.cos(angle), math.sin(angle), 0.0])))
+    q_start, q_goal = boresight_at(-40 * DEG), boresight_at(40 * DEG)
+    c = GuidanceConfig()
+    g = Guidance(c, PointingTarget.parse("inertial", {"q_eci_body": list(q_goal)}))
+    prev = None
+    for k in range(600):
+        out = g.step(float(k), 1.0, q_start, geo)
+        b = q_rotate(out.q_eci_cmd, Z)
+        assert _angle(b, sun) >= c.keep_out_rad - 1e-6
+        if prev is not None:
+            moved = np.linalg.norm(q_to_rotvec(q_mul(q_conj(prev), out.q_eci_cmd)))
+            assert moved <= 1.05 * c.slew_rate_radps + 1e-9
+        prev = out.q_eci_cmd
+    assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_goal), out.q_eci_cmd))) < 1e-3
+
+
+def _rotvec_z_to(u):
+    """Rotation vector taking +z to the unit vector u (about z × u)."""
+    axis = np.cross(Z, u)
+    return axis / np.linalg.norm(axis) * math.acos(float(np.clip(Z @ u, -1.0, 1.0)))
