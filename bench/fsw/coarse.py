@@ -84,6 +84,15 @@ class Config:
     # Unmodelled torque behind the filter's rate process noise (mag_mekf.DEFAULT_RATE_NOISE:
     # Table IX's residual magnetic torque; lower values lose lost-in-space convergence).
     filter_torque_noise_Nm: float = 50e-6
+    # The same once the PD law has been acting for `point_noise_after_s` (None: unchanged).
+    filter_torque_noise_point_Nm: float | None = None
+    point_noise_after_s: float = 0.0
+    # Magnetometer-bias states in the filter (0: not estimated), P0 sigma and random walk.
+    mag_bias_sigma_nT: float = 0.0
+    mag_bias_noise_nT_rts: float = 0.1
+    # Calibration-error states of the residual dipole in the filter (0: not estimated).
+    dipole_error_sigma_Am2: float = 0.0
+    dipole_error_noise_Am2_rts: float = 1e-6
 
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
@@ -136,7 +145,11 @@ class CoarseAdcs:
         self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9,
                                           residual_dipole_Am2=c.residual_dipole_Am2,
                                           torque_bias_sigma_Nm=c.torque_bias_sigma_Nm,
-                                          rate_noise_radps2_rtHz=rate_noise),
+                                          dipole_error_sigma_Am2=c.dipole_error_sigma_Am2,
+                                          dipole_error_noise_Am2_rts=c.dipole_error_noise_Am2_rts,
+                                          rate_noise_radps2_rtHz=rate_noise,
+                                          mag_bias_sigma_T=c.mag_bias_sigma_nT * 1e-9,
+                                          mag_bias_noise_T_rts=c.mag_bias_noise_nT_rts * 1e-9),
                             J)
         self.modes = _ModeState(c.initial_mode)
         self.prev: _Clean | None = None
@@ -147,6 +160,11 @@ class CoarseAdcs:
         self.filter_start_s = math.inf
         self.filter_restarts = 0
         self.k_bdot = None
+        self.pointing_since_s = None  # when the PD law started acting (None: not acting)
+        self._rate_noise = rate_noise
+        self._point_noise = (None if c.filter_torque_noise_point_Nm is None else
+                             c.filter_torque_noise_point_Nm / float(np.max(np.diag(J))))
+        self._noise_switched = False
 
     def command_mode(self, mode: str) -> None:
         self.modes = _ModeState(mode)
@@ -271,6 +289,11 @@ class CoarseAdcs:
         pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
                     and t - self.filter_start_s >= c.filter_settle_s
                     and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < c.point_sigma_deg * DEG)
+        if pointing and self.pointing_since_s is None:
+            self.pointing_since_s = t
+        elif not pointing:
+            self.pointing_since_s = None
+        self._switch_noise(t)
         if pointing and self.last is not None:
             r, v = self.nav.state_at(t)
             q_ref = R_to_q(R_eci_lvlh(r, v))
@@ -296,6 +319,17 @@ class CoarseAdcs:
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),
                         ideal_torque_body_Nm=ideal)
+
+    def _switch_noise(self, t: float) -> None:
+        """The pointing-phase rate process noise, once the PD law has acted long enough;
+        back to the acquisition value when it stops (or the filter restarts)."""
+        if self._point_noise is None:
+            return
+        want = (self.pointing_since_s is not None
+                and t - self.pointing_since_s >= self.c.point_noise_after_s)
+        if want != self._noise_switched:
+            self.mekf.set_rate_noise(self._point_noise if want else self._rate_noise)
+            self._noise_switched = want
 
     def _duty(self) -> float:
         return self.c.actuation_s / self.T if self.c.time_sharing else 1.0

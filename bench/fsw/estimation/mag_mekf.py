@@ -122,6 +122,11 @@ class MagMekfConfig:
         ``dipole_error_noise_Am2_rts``); its torque m × b follows the field. Observable
         with a star tracker; with the magnetometer alone such states absorbed other errors
         in the loop (docs/estimation.md).
+    mag_bias_sigma_T: P0 sigma of an additive magnetometer bias β (sensor = body axes), T;
+        > 0 adds it as the last three states, a random walk of spectral density
+        ``mag_bias_noise_T_rts``² (T/√s), with ``b_meas = R(q)ᵀ b_model + β + v``, H = I on β.
+        It takes up the sensor offset and the slowly varying part of the onboard field
+        model's error. Needs ``normalize_field = False``.
     """
 
     mag_noise_T: float = 100e-9
@@ -140,6 +145,8 @@ class MagMekfConfig:
     dipole_error_sigma_Am2: float = 0.0
     dipole_error_noise_Am2_rts: float = 1e-6
     gate_nis: float = 1000.0
+    mag_bias_sigma_T: float = 0.0
+    mag_bias_noise_T_rts: float = 1e-10
 
     def __post_init__(self):
         for name in ("mag_noise_T", "initial_attitude_sigma_rad", "initial_rate_sigma_radps",
@@ -149,7 +156,8 @@ class MagMekfConfig:
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value > 0")
         for name in ("rate_noise_radps2_rtHz", "attitude_noise_rad_rts",
                      "torque_bias_sigma_Nm", "torque_bias_noise_Nm_rts",
-                     "dipole_error_sigma_Am2", "dipole_error_noise_Am2_rts"):
+                     "dipole_error_sigma_Am2", "dipole_error_noise_Am2_rts",
+                     "mag_bias_sigma_T", "mag_bias_noise_T_rts"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"MagMekfConfig.{name} = {value!r}: expected a finite value >= 0")
@@ -159,11 +167,16 @@ class MagMekfConfig:
         if not (isinstance(self.reset_window, int) and self.reset_window >= 1):
             raise ValueError(f"MagMekfConfig.reset_window = {self.reset_window!r}: "
                              "expected an integer >= 1")
+        if self.normalize_field and self.mag_bias_sigma_T > 0.0:
+            raise ValueError("MagMekfConfig: mag_bias_sigma_T > 0 needs normalize_field = False "
+                             "(the bias is estimated in tesla)")
 
     @property
     def n_state(self) -> int:
-        """6 ([δθ, δω]), plus 3 with the torque bias, plus 3 with the dipole error."""
-        return 6 + 3 * (self.torque_bias_sigma_Nm > 0.0) + 3 * (self.dipole_error_sigma_Am2 > 0.0)
+        """6 ([δθ, δω]), plus 3 with the torque bias, 3 with the dipole error, 3 with the
+        magnetometer bias."""
+        return (6 + 3 * (self.torque_bias_sigma_Nm > 0.0) + 3 * (self.dipole_error_sigma_Am2 > 0.0)
+                + 3 * (self.mag_bias_sigma_T > 0.0))
 
     @property
     def torque_slice(self) -> slice | None:
@@ -176,6 +189,14 @@ class MagMekfConfig:
         if not self.dipole_error_sigma_Am2 > 0.0:
             return None
         return slice(9, 12) if self.torque_bias_sigma_Nm > 0.0 else slice(6, 9)
+
+    @property
+    def mag_bias_slice(self) -> slice | None:
+        """Where the magnetometer-bias states sit (last; None: not estimated)."""
+        if not self.mag_bias_sigma_T > 0.0:
+            return None
+        i = 6 + 3 * (self.torque_bias_sigma_Nm > 0.0) + 3 * (self.dipole_error_sigma_Am2 > 0.0)
+        return slice(i, i + 3)
 
 
 @dataclass
@@ -208,6 +229,7 @@ class MagMekfState:
     n_rejected: int = 0
     torque_bias_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     dipole_error_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    mag_bias_T: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -436,10 +458,20 @@ class MagMekf:
                            + [config.torque_bias_noise_Nm_rts ** 2]
                            * (3 if config.torque_slice else 0)
                            + [config.dipole_error_noise_Am2_rts ** 2]
-                           * (3 if config.dipole_slice else 0))
+                           * (3 if config.dipole_slice else 0)
+                           + [config.mag_bias_noise_T_rts ** 2]
+                           * (3 if config.mag_bias_slice else 0))
         self._m_res = (np.array(config.residual_dipole_Am2, dtype=float)
                        if any(config.residual_dipole_Am2) else None)
         self.state: MagMekfState | None = None
+
+    def set_rate_noise(self, rate_noise_radps2_rtHz: float) -> None:
+        """Change the rate process noise (white angular acceleration, rad/s²/√Hz) from now
+        on, e.g. a lower value once the loop holds its attitude and the unmodelled torque is
+        known to be small."""
+        if not (math.isfinite(rate_noise_radps2_rtHz) and rate_noise_radps2_rtHz >= 0.0):
+            raise ValueError(f"rate noise {rate_noise_radps2_rtHz!r}: expected a finite value >= 0")
+        self._Qc[3:6, 3:6] = np.eye(3) * rate_noise_radps2_rtHz ** 2
 
     @property
     def inertia_kgm2(self) -> np.ndarray:
@@ -468,7 +500,8 @@ class MagMekf:
         return np.diag([c.initial_attitude_sigma_rad ** 2] * 3
                        + [c.initial_rate_sigma_radps ** 2] * 3
                        + [c.torque_bias_sigma_Nm ** 2] * (3 if c.torque_slice else 0)
-                       + [c.dipole_error_sigma_Am2 ** 2] * (3 if c.dipole_slice else 0))
+                       + [c.dipole_error_sigma_Am2 ** 2] * (3 if c.dipole_slice else 0)
+                       + [c.mag_bias_sigma_T ** 2] * (3 if c.mag_bias_slice else 0))
 
     def _require_state(self) -> MagMekfState:
         if self.state is None:
@@ -555,8 +588,12 @@ class MagMekf:
             r = (c.mag_noise_T / n_meas) ** 2
         else:
             z, h_pred, r = b_meas, b_pred, c.mag_noise_T ** 2
-        nu = z - h_pred
         H = measurement_jacobian(h_pred, c.n_state)
+        if c.mag_bias_slice is not None:  # b_meas = R(q)ᵀ b_model + β + noise
+            H[:, c.mag_bias_slice] = np.eye(3)
+            nu = z - (h_pred + s.mag_bias_T)
+        else:
+            nu = z - h_pred
         S = H @ s.P @ H.T + r * np.eye(3)
         if c.linearization_noise:
             S = S + linearization_noise(h_pred, s.P[0:3, 0:3])
@@ -604,6 +641,8 @@ class MagMekf:
             s.torque_bias_Nm = s.torque_bias_Nm + dx[c.torque_slice]
         if c.dipole_slice is not None:
             s.dipole_error_Am2 = s.dipole_error_Am2 + dx[c.dipole_slice]
+        if c.mag_bias_slice is not None:
+            s.mag_bias_T = s.mag_bias_T + dx[c.mag_bias_slice]
         s.P = 0.5 * (P + P.T)
         s.innovation, s.nis = nu, nis
         self._guard(nis)
