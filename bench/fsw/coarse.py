@@ -87,6 +87,10 @@ class Config:
     # The same once the PD law has been acting for `point_noise_after_s` (None: unchanged).
     filter_torque_noise_point_Nm: float | None = None
     point_noise_after_s: float = 0.0
+    # Hold the torque-bias states at zero (tiny sigma, no random walk) until the pointing
+    # phase, then release them with torque_bias_sigma_Nm: a torque bias estimated during a
+    # lost-in-space acquisition absorbs the attitude error (measured).
+    torque_bias_in_pointing_only: bool = False
     # Magnetometer-bias states in the filter (0: not estimated), P0 sigma and random walk.
     mag_bias_sigma_nT: float = 0.0
     mag_bias_noise_nT_rts: float = 0.1
@@ -259,6 +263,8 @@ class CoarseAdcs:
                                              self.last.t_s - self.prev.t_s)
             self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
             self.filter_start_s = m.t_s
+            self._noise_switched = False
+            self._hold_torque_bias()
         try:  # a diverging filter overflows on its way to NaN: detected below, no warning
             with np.errstate(over="ignore", invalid="ignore"):
                 self._propagate(m.t_s, r, b_model)
@@ -327,9 +333,22 @@ class CoarseAdcs:
             return
         want = (self.pointing_since_s is not None
                 and t - self.pointing_since_s >= self.c.point_noise_after_s)
-        if want != self._noise_switched:
+        if want != self._noise_switched and self.mekf.state is not None:
             self.mekf.set_rate_noise(self._point_noise if want else self._rate_noise)
             self._noise_switched = want
+            if self.c.torque_bias_in_pointing_only:
+                if want:
+                    ts_ = self.mekf.config.torque_slice
+                    self.mekf.reset_block(ts_, self.c.torque_bias_sigma_Nm, np.zeros(3))
+                    self.mekf.set_torque_bias_noise(self.mekf.config.torque_bias_noise_Nm_rts)
+                else:
+                    self._hold_torque_bias()
+
+    def _hold_torque_bias(self) -> None:
+        ts_ = self.mekf.config.torque_slice
+        if self.c.torque_bias_in_pointing_only and ts_ is not None and self.mekf.state is not None:
+            self.mekf.reset_block(ts_, 1e-12, np.zeros(3))
+            self.mekf.set_torque_bias_noise(0.0)
 
     def _duty(self) -> float:
         return self.c.actuation_s / self.T if self.c.time_sharing else 1.0

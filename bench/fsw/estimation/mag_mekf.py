@@ -473,6 +473,34 @@ class MagMekf:
             raise ValueError(f"rate noise {rate_noise_radps2_rtHz!r}: expected a finite value >= 0")
         self._Qc[3:6, 3:6] = np.eye(3) * rate_noise_radps2_rtHz ** 2
 
+    def set_torque_bias_noise(self, noise_Nm_rts: float) -> None:
+        """Change the torque-bias random walk (N m/√s) from now on (needs the states)."""
+        ts_ = self.config.torque_slice
+        if ts_ is None:
+            raise ValueError("the torque bias is not estimated (torque_bias_sigma_Nm = 0)")
+        if not (math.isfinite(noise_Nm_rts) and noise_Nm_rts >= 0.0):
+            raise ValueError(f"torque-bias noise {noise_Nm_rts!r}: expected a finite value >= 0")
+        self._Qc[ts_, ts_] = np.eye(3) * noise_Nm_rts ** 2
+
+    def reset_block(self, which: slice, sigma: float, value: np.ndarray | None = None) -> None:
+        """Restart one group of states: covariance σ² I with no correlation to the rest
+        (e.g. to hold the torque-bias states at zero during a lost-in-space acquisition and
+        release them once the attitude has converged)."""
+        s = self._require_state()
+        P = s.P.copy()
+        P[which, :] = 0.0
+        P[:, which] = 0.0
+        P[which, which] = np.eye(which.stop - which.start) * sigma ** 2
+        s.P = P
+        if value is not None:
+            c = self.config
+            if which == c.torque_slice:
+                s.torque_bias_Nm = np.array(value, dtype=float)
+            elif which == c.dipole_slice:
+                s.dipole_error_Am2 = np.array(value, dtype=float)
+            elif which == c.mag_bias_slice:
+                s.mag_bias_T = np.array(value, dtype=float)
+
     @property
     def inertia_kgm2(self) -> np.ndarray:
         return self._J.copy()
