@@ -81,6 +81,7 @@ class Config:
     residual_dipole_Am2: tuple[float, float, float] = (0.5, 0.5, 0.5)
     cancel_residual_dipole: bool = True
     torque_bias_sigma_Nm: float = 0.0  # filter P0 of the torque-bias states; 0: not estimated
+    torque_bias_noise_Nm_rts: float = 1e-8  # their random walk, N m/sqrt(s)
     # Unmodelled torque behind the filter's rate process noise (mag_mekf.DEFAULT_RATE_NOISE:
     # Table IX's residual magnetic torque; lower values lose lost-in-space convergence).
     filter_torque_noise_Nm: float = 50e-6
@@ -149,6 +150,7 @@ class CoarseAdcs:
         self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9,
                                           residual_dipole_Am2=c.residual_dipole_Am2,
                                           torque_bias_sigma_Nm=c.torque_bias_sigma_Nm,
+                                          torque_bias_noise_Nm_rts=c.torque_bias_noise_Nm_rts,
                                           dipole_error_sigma_Am2=c.dipole_error_sigma_Am2,
                                           dipole_error_noise_Am2_rts=c.dipole_error_noise_Am2_rts,
                                           rate_noise_radps2_rtHz=rate_noise,
