@@ -92,6 +92,8 @@ class Config:
     # phase, then release them with torque_bias_sigma_Nm: a torque bias estimated during a
     # lost-in-space acquisition absorbs the attitude error (measured).
     torque_bias_in_pointing_only: bool = False
+    # Cancel the filter's torque-bias estimate in the PD torque (disturbance feed-forward).
+    feedforward_torque_bias: bool = False
     # Magnetometer-bias states in the filter (0: not estimated), P0 sigma and random walk.
     mag_bias_sigma_nT: float = 0.0
     mag_bias_noise_nT_rts: float = 0.1
@@ -308,6 +310,8 @@ class CoarseAdcs:
             w_ref = w_lvlh_eci_eci_radps(r, v)
             ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
                               self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+            if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
+                ideal = ideal - st.torque_bias_Nm
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
             m_ff = np.zeros(3)
             if c.cancel_residual_dipole:
