@@ -94,6 +94,9 @@ class Config:
     torque_bias_in_pointing_only: bool = False
     # Cancel the filter's torque-bias estimate in the PD torque (disturbance feed-forward).
     feedforward_torque_bias: bool = False
+    # Per-axis (roll, pitch, yaw) multipliers of the designed Kp and Kd.
+    kp_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    kd_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     # Magnetometer-bias states in the filter (0: not estimated), P0 sigma and random walk.
     mag_bias_sigma_nT: float = 0.0
     mag_bias_noise_nT_rts: float = 0.1
@@ -199,6 +202,10 @@ class CoarseAdcs:
                                          self.c.allowed_error_deg * DEG)
         else:
             self.gains = magnetic_pd_gains(self.J, n)
+        if tuple(self.c.kp_scale) != (1.0, 1.0, 1.0) or tuple(self.c.kd_scale) != (1.0, 1.0, 1.0):
+            self.gains = type(self.gains)(
+                kp_Nm_per_rad=self.gains.kp_Nm_per_rad * np.asarray(self.c.kp_scale, float),
+                kd_Nms_per_rad=self.gains.kd_Nms_per_rad * np.asarray(self.c.kd_scale, float))
 
     def _clean_readings(self, meas: Measurements, t_s: float) -> list:
         if not self.c.time_sharing:
