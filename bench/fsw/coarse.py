@@ -92,6 +92,10 @@ class Config:
     # phase, then release them with torque_bias_sigma_Nm: a torque bias estimated during a
     # lost-in-space acquisition absorbs the attitude error (measured).
     torque_bias_in_pointing_only: bool = False
+    # The same for the dipole-error states; with `cancel_dipole_error` the rods also cancel
+    # the estimated calibration error.
+    dipole_error_in_pointing_only: bool = False
+    cancel_dipole_error: bool = False
     # Cancel the filter's torque-bias estimate in the PD torque (disturbance feed-forward).
     feedforward_torque_bias: bool = False
     # Per-axis (roll, pitch, yaw) multipliers of the designed Kp and Kd.
@@ -323,7 +327,10 @@ class CoarseAdcs:
             m_ff = np.zeros(3)
             if c.cancel_residual_dipole:
                 # the rods act for `duty` of the cycle, the residual dipole all of it
-                m_ff = -np.asarray(c.residual_dipole_Am2) / self._duty()
+                m_cal = np.asarray(c.residual_dipole_Am2, dtype=float)
+                if c.cancel_dipole_error and self.mekf.config.dipole_slice is not None:
+                    m_cal = m_cal + st.dipole_error_Am2
+                m_ff = -m_cal / self._duty()
             dipole = saturate_per_axis(
                 dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method) + m_ff,
                 c.m_max_Am2)
@@ -349,19 +356,29 @@ class CoarseAdcs:
         if want != self._noise_switched and self.mekf.state is not None:
             self.mekf.set_rate_noise(self._point_noise if want else self._rate_noise)
             self._noise_switched = want
-            if self.c.torque_bias_in_pointing_only:
-                if want:
-                    ts_ = self.mekf.config.torque_slice
-                    self.mekf.reset_block(ts_, self.c.torque_bias_sigma_Nm, np.zeros(3))
-                    self.mekf.set_torque_bias_noise(self.mekf.config.torque_bias_noise_Nm_rts)
-                else:
-                    self._hold_torque_bias()
+            if want:
+                for sl, sigma, noise in self._held_blocks():
+                    self.mekf.reset_block(sl, sigma, np.zeros(3))
+                    self.mekf.set_block_noise(sl, noise)
+            else:
+                self._hold_torque_bias()
+
+    def _held_blocks(self):
+        """(slice, sigma, noise) of the state groups held at zero outside pointing."""
+        mc, c = self.mekf.config, self.c
+        out = []
+        if c.torque_bias_in_pointing_only and mc.torque_slice is not None:
+            out.append((mc.torque_slice, c.torque_bias_sigma_Nm, mc.torque_bias_noise_Nm_rts))
+        if c.dipole_error_in_pointing_only and mc.dipole_slice is not None:
+            out.append((mc.dipole_slice, c.dipole_error_sigma_Am2, mc.dipole_error_noise_Am2_rts))
+        return out
 
     def _hold_torque_bias(self) -> None:
-        ts_ = self.mekf.config.torque_slice
-        if self.c.torque_bias_in_pointing_only and ts_ is not None and self.mekf.state is not None:
-            self.mekf.reset_block(ts_, 1e-12, np.zeros(3))
-            self.mekf.set_torque_bias_noise(0.0)
+        if self.mekf.state is None:
+            return
+        for sl, _, _ in self._held_blocks():
+            self.mekf.reset_block(sl, 1e-12, np.zeros(3))
+            self.mekf.set_block_noise(sl, 0.0)
 
     def _duty(self) -> float:
         return self.c.actuation_s / self.T if self.c.time_sharing else 1.0

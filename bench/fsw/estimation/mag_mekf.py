@@ -482,6 +482,12 @@ class MagMekf:
             raise ValueError(f"torque-bias noise {noise_Nm_rts!r}: expected a finite value >= 0")
         self._Qc[ts_, ts_] = np.eye(3) * noise_Nm_rts ** 2
 
+    def set_block_noise(self, which: slice, noise_rts: float) -> None:
+        """Change the random walk (units/√s) of one group of states from now on."""
+        if not (math.isfinite(noise_rts) and noise_rts >= 0.0):
+            raise ValueError(f"process noise {noise_rts!r}: expected a finite value >= 0")
+        self._Qc[which, which] = np.eye(which.stop - which.start) * noise_rts ** 2
+
     def reset_block(self, which: slice, sigma: float, value: np.ndarray | None = None) -> None:
         """Restart one group of states: covariance σ² I with no correlation to the rest
         (e.g. to hold the torque-bias states at zero during a lost-in-space acquisition and
