@@ -598,3 +598,69 @@ def test_attitude_update_converges_and_is_consistent():
     assert err[-1000:].max() < 0.01
     assert 2.0 <= np.mean(nees_k[-2000:]) <= 4.0
     assert f.state.n_rejected == 0
+
+
+# --- (f) magnetometer-bias states and run-time changes ------------------------------------------
+
+def test_mag_bias_states_absorb_a_constant_sensor_offset():
+    """Truth: torque-free slow tumble (DOP853), magnetometer noise-free but offset by a
+    constant 400/-300/250 nT in body axes. The 9-state filter (magnetometer bias) must
+    recover the offset within 20 nT per axis and hold the attitude to 0.1° over orbits 2-3,
+    while the 6-state filter carries a visible error (> 0.3°)."""
+    bias = np.array([400e-9, -300e-9, 250e-9])
+    ts = np.arange(0.0, 3.0 * T_ORBIT, DT_SAMPLE)
+    sol = solve_ivp(_rhs, (0.0, ts[-1]), np.concatenate((Q0_TRUE, W0_TUMBLE)), method="DOP853",
+                    rtol=1e-11, atol=1e-13, t_eval=ts, args=(np.zeros(3),))
+    xs = sol.y.T.copy()
+    xs[:, :4] /= np.linalg.norm(xs[:, :4], axis=1)[:, None]
+    q_init = q_mul(Q0_TRUE, q_from_axis_angle(np.array([0.6, 0.0, 0.8]), math.radians(30)))
+    worst = {}
+    for n_state, sigma in ((6, 0.0), (9, 1e-6)):
+        cfg = MagMekfConfig(mag_bias_sigma_T=sigma, initial_attitude_sigma_rad=math.radians(45))
+        assert cfg.n_state == n_state
+        f = MagMekf(cfg, INERTIA)
+        f.initialize(q_init, W0_TUMBLE, 0.0)
+        errs = []
+        for k, t in enumerate(ts):
+            f.propagate(t)
+            b_model = b_eci_T(t)
+            f.update_mag(t, q_rotate(q_conj(xs[k, :4]), b_model) + bias, b_model)
+            if t >= T_ORBIT:
+                errs.append(np.abs(np.degrees(error_angles_321(f.state.q_eci_body, xs[k, :4]))))
+        worst[n_state] = float(np.max(errs))
+        if n_state == 9:
+            assert np.max(np.abs(f.state.mag_bias_T - bias)) < 20e-9, f.state.mag_bias_T
+    print(f"max per-axis error over orbits 2-3: 6 states {worst[6]:.2f}°, 9 states "
+          f"{worst[9]:.3f}°")
+    assert worst[9] < 0.1
+    assert worst[6] > 0.3
+
+
+def test_block_reset_and_noise_changes():
+    """reset_block decorrelates one state group and sets its sigma/value; the rate and
+    block noise setters change the propagated covariance growth."""
+    cfg = MagMekfConfig(torque_bias_sigma_Nm=1e-5, dipole_error_sigma_Am2=0.1,
+                        mag_bias_sigma_T=1e-6)
+    assert (cfg.torque_slice, cfg.dipole_slice, cfg.mag_bias_slice) == \
+        (slice(6, 9), slice(9, 12), slice(12, 15))
+    f = MagMekf(cfg, INERTIA)
+    f.initialize(np.array([1.0, 0, 0, 0]), np.zeros(3), 0.0)
+    f.propagate(100.0)
+    f.update_mag(100.0, np.array([2e-5, 1e-6, 1e-5]), np.array([2e-5, 0.0, 1e-5]))
+    ts_ = cfg.torque_slice
+    f.reset_block(ts_, 2e-6, np.array([1e-6, 0.0, 0.0]))
+    P = f.state.P
+    assert np.allclose(P[ts_, ts_], np.eye(3) * 4e-12)
+    assert not np.any(P[ts_, :6]) and not np.any(P[:6, ts_])
+    assert f.state.torque_bias_Nm[0] == 1e-6
+    growth = []
+    for noise in (1e-5, 1e-6):
+        f.set_rate_noise(noise)
+        before = np.trace(f.state.P[3:6, 3:6])
+        f.reset_block(ts_, 1e-12)
+        f.set_block_noise(ts_, 0.0)
+        f.propagate(f.state.t_s + 10.0)
+        growth.append(np.trace(f.state.P[3:6, 3:6]) - before)
+    assert growth[1] < 0.05 * growth[0]
+    with pytest.raises(ValueError):
+        MagMekfConfig(mag_bias_sigma_T=1e-6, normalize_field=True)
