@@ -34,12 +34,13 @@ import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
-from bench.astro.quaternion import R_to_q, q_conj, q_rotate
+from bench.astro.quaternion import R_to_q, q_conj, q_mul, q_rotate
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
+from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
@@ -66,6 +67,10 @@ class Config:
     detumble_rate_deg_s: float = 1.0
     dwell_s: float = 600.0
     point_sigma_deg: float = 15.0
+    # Hysteresis: once the PD law acts it stops only above this sigma (None: point_sigma_deg).
+    # Without it a sigma near the threshold toggles PD and B-dot (and the pointing-phase
+    # filter settings) every few cycles (measured on coarse_pointing_v1).
+    point_sigma_exit_deg: float | None = None
     filter_settle_s: float = 0.0  # B-dot keeps damping this long after the filter starts
     gain_design: str = "magnetic"  # or "paper" (Eqs 19-35, designed for three-axis torque)
     disturbance_torque_Nm: float = 66.7e-6  # "paper" design: Table IX worst-case sum
@@ -101,6 +106,11 @@ class Config:
     # Per-axis (roll, pitch, yaw) multipliers of the designed Kp and Kd.
     kp_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     kd_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    # gain_design = "lqr" (control/magnetic_lqr.py): closed-loop bandwidth in units of the
+    # mean motion, rate weights (relative to the angle weight's scale).
+    lqr_bandwidth_n: float = 2.5
+    lqr_rate_weight: float = 0.0
+    lqr_yaw_rate_weight: float = 0.0
     # Magnetometer-bias states in the filter (0: not estimated), P0 sigma and random walk.
     mag_bias_sigma_nT: float = 0.0
     mag_bias_noise_nT_rts: float = 0.1
@@ -111,8 +121,8 @@ class Config:
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
             raise ValueError("initial_mode must be DETUMBLE or COARSE_POINT")
-        if self.gain_design not in ("magnetic", "paper"):
-            raise ValueError("gain_design must be magnetic or paper")
+        if self.gain_design not in ("magnetic", "paper", "lqr"):
+            raise ValueError("gain_design must be magnetic, paper or lqr")
         if self.torque_method not in ("projection", "clip"):
             raise ValueError("torque_method must be projection or clip")
         if not 0 < self.actuation_s:
@@ -172,6 +182,7 @@ class CoarseAdcs:
         self.dipole = np.zeros(3)
         self.torque_est = np.zeros(3)
         self.gains = None  # designed at the first GPS fix (needs the orbit rate)
+        self.K_lqr = None
         self.filter_start_s = math.inf
         self.filter_restarts = 0
         self.k_bdot = None
@@ -197,7 +208,7 @@ class CoarseAdcs:
         self.filter_start_s = t_s
 
     # -- helpers --------------------------------------------------------------------------
-    def _design(self, r, v) -> None:
+    def _design(self, r, v, t_s: float = 0.0) -> None:
         n = math.sqrt(MU_EARTH_M3PS2 / float(np.linalg.norm(r)) ** 3)
         J = np.diag(self.J)
         self.k_bdot = bdot_gain(n, self.c.bdot_geomag_inclination_deg * DEG, float(J.min()))
@@ -206,6 +217,10 @@ class CoarseAdcs:
                                          self.c.allowed_error_deg * DEG)
         else:
             self.gains = magnetic_pd_gains(self.J, n)
+        if self.c.gain_design == "lqr":
+            pi_avg = averaged_projection_lvlh(self.field.b_eci_T, r, v, t_s, 2.0 * math.pi / n)
+            self.K_lqr = asymptotic_lqr_gain(self.J, n, pi_avg, self.c.lqr_bandwidth_n,
+                                             self.c.lqr_rate_weight, self.c.lqr_yaw_rate_weight)
         if tuple(self.c.kp_scale) != (1.0, 1.0, 1.0) or tuple(self.c.kd_scale) != (1.0, 1.0, 1.0):
             self.gains = type(self.gains)(
                 kp_Nm_per_rad=self.gains.kp_Nm_per_rad * np.asarray(self.c.kp_scale, float),
@@ -243,7 +258,7 @@ class CoarseAdcs:
             if fix.valid:
                 self.nav.update(fix.t_s, fix.r_ecef_m, fix.v_ecef_mps)
                 if self.gains is None:
-                    self._design(self.nav.r_eci_m, self.nav.v_eci_mps)
+                    self._design(self.nav.r_eci_m, self.nav.v_eci_mps, fix.t_s)
         clean = self._clean_readings(meas, t)
         rate_perp = float("nan")
         st = self.mekf.state
@@ -307,9 +322,12 @@ class CoarseAdcs:
         dipole = np.zeros(3)
         ideal = None
         st = self.mekf.state
+        sigma_max = c.point_sigma_deg
+        if self.pointing_since_s is not None and c.point_sigma_exit_deg is not None:
+            sigma_max = c.point_sigma_exit_deg
         pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
                     and t - self.filter_start_s >= c.filter_settle_s
-                    and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < c.point_sigma_deg * DEG)
+                    and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < sigma_max * DEG)
         if pointing and self.pointing_since_s is None:
             self.pointing_since_s = t
         elif not pointing:
@@ -319,8 +337,14 @@ class CoarseAdcs:
             r, v = self.nav.state_at(t)
             q_ref = R_to_q(R_eci_lvlh(r, v))
             w_ref = w_lvlh_eci_eci_radps(r, v)
-            ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
-                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+            if self.K_lqr is not None:
+                q_e = q_mul(q_conj(q_ref), st.q_eci_body)
+                angle_vec = 2.0 * (1.0 if q_e[0] >= 0.0 else -1.0) * q_e[1:]
+                rate_rel = st.w_body_radps - q_rotate(q_conj(st.q_eci_body), w_ref)
+                ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
+            else:
+                ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
+                                  self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
             if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
                 ideal = ideal - st.torque_bias_Nm
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
