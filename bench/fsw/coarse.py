@@ -14,8 +14,13 @@ Modes. DETUMBLE: B-dot on consecutive clean readings. The rate used for the mode
 in COARSE_POINT the filter's |w| once it runs; low-pass filtered. DETUMBLE -> COARSE_POINT when it
 stays below `point_rate_deg_s` for `dwell_s`; back to DETUMBLE (hysteresis) when it
 exceeds `detumble_rate_deg_s`. COARSE_POINT: PD on the quaternion error to the onboard
-LVLH (quaternion form, Eqs 61-63) once the filter's attitude sigma is below
-`point_sigma_deg`; until then it keeps damping with B-dot.
+LVLH (quaternion form, Eqs 61-63) once the filter has run `filter_settle_s` and its attitude
+sigma is below `point_sigma_deg` (once acting, it stops only above `point_sigma_exit_deg`);
+until then it keeps damping with B-dot. Pointing phase of the filter (optional): from the
+moment the PD law acts, the rate process noise `filter_torque_noise_point_Nm` and the
+torque-bias / dipole-error states released from zero (`*_in_pointing_only`); the rods can
+cancel the estimated dipole error (`cancel_dipole_error`). Gains: `magnetic_gains`
+(default, optionally scaled per axis), the paper's, or an asymptotic LQR (`magnetic_lqr`).
 
 The MEKF starts when the detumble has brought the rate below `point_rate_deg_s` (the
 start of the dwell), from the last two clean readings (rate from Eq. 68, attitude unknown:
