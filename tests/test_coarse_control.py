@@ -168,3 +168,41 @@ def test_momentum_dump_reduces_the_stored_momentum_in_a_constant_field():
         assert np.linalg.norm(perp) == pytest.approx(np.linalg.norm(perp0) * (1 - k * dt) ** 2000,
                                                      rel=1e-9)
         assert h @ bh == pytest.approx(h0 @ bh, rel=1e-12)
+
+
+def test_pointing_gate_hysteresis_and_pointing_phase_states():
+    """CoarseAdcs: with `point_sigma_exit_deg` the PD law, once acting, keeps acting while
+    the attitude sigma is between the entry (15°) and exit (45°) thresholds, and the held
+    torque-bias / dipole-error states are released (sigma from the config) when it starts;
+    without the exit threshold the law falls back to B-dot at 15°."""
+    import math
+
+    from bench.fsw.coarse import CoarseAdcs, Config
+    from bench.fsw.interface import FswContext
+
+    J = np.diag([3.78, 3.80, 1.21])
+    R, mu = 6878137.0, 3.986004418e14
+    r = np.array([R, 0.0, 0.0])
+    v = math.sqrt(mu / R) * np.array([0.0, math.cos(0.9), math.sin(0.9)])
+    for exit_deg, keeps in ((45.0, True), (None, False)):
+        cfg = Config(initial_mode="COARSE_POINT", point_sigma_exit_deg=exit_deg,
+                     torque_bias_sigma_Nm=5e-6, torque_bias_in_pointing_only=True,
+                     dipole_error_sigma_Am2=0.15, dipole_error_in_pointing_only=True,
+                     filter_torque_noise_point_Nm=5e-6)
+        a = CoarseAdcs(cfg, FswContext("2026-03-20T12:00:00Z", 1.0, J))
+        a.nav.update(0.0, r, v)  # (taken as ECEF: the geometry does not matter here)
+        a._design(r, v, 0.0)
+        a.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), 0.0)
+        a.filter_start_s = 0.0
+        a._hold_torque_bias()
+        ts_, ds_ = a.mekf.config.torque_slice, a.mekf.config.dipole_slice
+        a.mekf.state.P[:3, :3] = np.eye(3) * math.radians(5.0) ** 2
+        a._control(1.0)
+        assert a.pointing_since_s == 1.0
+        assert math.isclose(math.sqrt(a.mekf.state.P[ts_, ts_][0, 0]), 5e-6)
+        assert math.isclose(math.sqrt(a.mekf.state.P[ds_, ds_][0, 0]), 0.15)
+        a.mekf.state.P[:3, :3] = np.eye(3) * math.radians(25.0) ** 2
+        a._control(2.0)
+        assert (a.pointing_since_s is not None) == keeps
+        if not keeps:  # back to the acquisition set-up: states held again
+            assert a.mekf.state.P[ts_, ts_][0, 0] < 1e-20

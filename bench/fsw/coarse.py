@@ -303,8 +303,11 @@ class CoarseAdcs:
         try:  # a diverging filter overflows on its way to NaN: detected below, no warning
             with np.errstate(over="ignore", invalid="ignore"):
                 self._propagate(m.t_s, r, b_model)
+                resets = self.mekf.state.n_covariance_resets
                 self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
             st = self.mekf.state
+            if st.n_covariance_resets != resets and not self._noise_switched:
+                self._hold_torque_bias()  # the divergence guard's P0 released the held states
             ok = (np.all(np.isfinite(st.q_eci_body)) and np.all(np.isfinite(st.P))
                   and np.all(np.isfinite(st.w_body_radps)))
         except (ValueError, np.linalg.LinAlgError):
