@@ -14,8 +14,13 @@ Modes. DETUMBLE: B-dot on consecutive clean readings. The rate used for the mode
 in COARSE_POINT the filter's |w| once it runs; low-pass filtered. DETUMBLE -> COARSE_POINT when it
 stays below `point_rate_deg_s` for `dwell_s`; back to DETUMBLE (hysteresis) when it
 exceeds `detumble_rate_deg_s`. COARSE_POINT: PD on the quaternion error to the onboard
-LVLH (quaternion form, Eqs 61-63) once the filter's attitude sigma is below
-`point_sigma_deg`; until then it keeps damping with B-dot.
+LVLH (quaternion form, Eqs 61-63) once the filter has run `filter_settle_s` and its attitude
+sigma is below `point_sigma_deg` (once acting, it stops only above `point_sigma_exit_deg`);
+until then it keeps damping with B-dot. Pointing phase of the filter (optional): from the
+moment the PD law acts, the rate process noise `filter_torque_noise_point_Nm` and the
+torque-bias / dipole-error states released from zero (`*_in_pointing_only`); the rods can
+cancel the estimated dipole error (`cancel_dipole_error`). Gains: `magnetic_gains`
+(default, optionally scaled per axis), the paper's, or an asymptotic LQR (`magnetic_lqr`).
 
 The MEKF starts when the detumble has brought the rate below `point_rate_deg_s` (the
 start of the dwell), from the last two clean readings (rate from Eq. 68, attitude unknown:
@@ -34,12 +39,13 @@ import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
-from bench.astro.quaternion import R_to_q, q_conj, q_rotate
+from bench.astro.quaternion import R_to_q, q_conj, q_mul, q_rotate
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
+from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
 from bench.fsw.control.pd import pd_torque
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
@@ -66,6 +72,10 @@ class Config:
     detumble_rate_deg_s: float = 1.0
     dwell_s: float = 600.0
     point_sigma_deg: float = 15.0
+    # Hysteresis: once the PD law acts it stops only above this sigma (None: point_sigma_deg).
+    # Without it a sigma near the threshold toggles PD and B-dot (and the pointing-phase
+    # filter settings) every few cycles (measured on coarse_pointing_v1).
+    point_sigma_exit_deg: float | None = None
     filter_settle_s: float = 0.0  # B-dot keeps damping this long after the filter starts
     gain_design: str = "magnetic"  # or "paper" (Eqs 19-35, designed for three-axis torque)
     disturbance_torque_Nm: float = 66.7e-6  # "paper" design: Table IX worst-case sum
@@ -81,15 +91,43 @@ class Config:
     residual_dipole_Am2: tuple[float, float, float] = (0.5, 0.5, 0.5)
     cancel_residual_dipole: bool = True
     torque_bias_sigma_Nm: float = 0.0  # filter P0 of the torque-bias states; 0: not estimated
+    torque_bias_noise_Nm_rts: float = 1e-8  # their random walk, N m/sqrt(s)
     # Unmodelled torque behind the filter's rate process noise (mag_mekf.DEFAULT_RATE_NOISE:
     # Table IX's residual magnetic torque; lower values lose lost-in-space convergence).
     filter_torque_noise_Nm: float = 50e-6
+    # The same once the PD law has been acting for `point_noise_after_s` (None: unchanged).
+    filter_torque_noise_point_Nm: float | None = None
+    point_noise_after_s: float = 0.0
+    # Hold the torque-bias states at zero (tiny sigma, no random walk) until the pointing
+    # phase, then release them with torque_bias_sigma_Nm: a torque bias estimated during a
+    # lost-in-space acquisition absorbs the attitude error (measured).
+    torque_bias_in_pointing_only: bool = False
+    # The same for the dipole-error states; with `cancel_dipole_error` the rods also cancel
+    # the estimated calibration error.
+    dipole_error_in_pointing_only: bool = False
+    cancel_dipole_error: bool = False
+    # Cancel the filter's torque-bias estimate in the PD torque (disturbance feed-forward).
+    feedforward_torque_bias: bool = False
+    # Per-axis (roll, pitch, yaw) multipliers of the designed Kp and Kd.
+    kp_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    kd_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    # gain_design = "lqr" (control/magnetic_lqr.py): closed-loop bandwidth in units of the
+    # mean motion, rate weights (relative to the angle weight's scale).
+    lqr_bandwidth_n: float = 2.5
+    lqr_rate_weight: float = 0.0
+    lqr_yaw_rate_weight: float = 0.0
+    # Magnetometer-bias states in the filter (0: not estimated), P0 sigma and random walk.
+    mag_bias_sigma_nT: float = 0.0
+    mag_bias_noise_nT_rts: float = 0.1
+    # Calibration-error states of the residual dipole in the filter (0: not estimated).
+    dipole_error_sigma_Am2: float = 0.0
+    dipole_error_noise_Am2_rts: float = 1e-6
 
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
             raise ValueError("initial_mode must be DETUMBLE or COARSE_POINT")
-        if self.gain_design not in ("magnetic", "paper"):
-            raise ValueError("gain_design must be magnetic or paper")
+        if self.gain_design not in ("magnetic", "paper", "lqr"):
+            raise ValueError("gain_design must be magnetic, paper or lqr")
         if self.torque_method not in ("projection", "clip"):
             raise ValueError("torque_method must be projection or clip")
         if not 0 < self.actuation_s:
@@ -136,7 +174,12 @@ class CoarseAdcs:
         self.mekf = MagMekf(MagMekfConfig(mag_noise_T=c.mag_noise_nT * 1e-9,
                                           residual_dipole_Am2=c.residual_dipole_Am2,
                                           torque_bias_sigma_Nm=c.torque_bias_sigma_Nm,
-                                          rate_noise_radps2_rtHz=rate_noise),
+                                          torque_bias_noise_Nm_rts=c.torque_bias_noise_Nm_rts,
+                                          dipole_error_sigma_Am2=c.dipole_error_sigma_Am2,
+                                          dipole_error_noise_Am2_rts=c.dipole_error_noise_Am2_rts,
+                                          rate_noise_radps2_rtHz=rate_noise,
+                                          mag_bias_sigma_T=c.mag_bias_sigma_nT * 1e-9,
+                                          mag_bias_noise_T_rts=c.mag_bias_noise_nT_rts * 1e-9),
                             J)
         self.modes = _ModeState(c.initial_mode)
         self.prev: _Clean | None = None
@@ -144,9 +187,15 @@ class CoarseAdcs:
         self.dipole = np.zeros(3)
         self.torque_est = np.zeros(3)
         self.gains = None  # designed at the first GPS fix (needs the orbit rate)
+        self.K_lqr = None
         self.filter_start_s = math.inf
         self.filter_restarts = 0
         self.k_bdot = None
+        self.pointing_since_s = None  # when the PD law started acting (None: not acting)
+        self._rate_noise = rate_noise
+        self._point_noise = (None if c.filter_torque_noise_point_Nm is None else
+                             c.filter_torque_noise_point_Nm / float(np.max(np.diag(J))))
+        self._noise_switched = False
 
     def command_mode(self, mode: str) -> None:
         self.modes = _ModeState(mode)
@@ -164,7 +213,7 @@ class CoarseAdcs:
         self.filter_start_s = t_s
 
     # -- helpers --------------------------------------------------------------------------
-    def _design(self, r, v) -> None:
+    def _design(self, r, v, t_s: float = 0.0) -> None:
         n = math.sqrt(MU_EARTH_M3PS2 / float(np.linalg.norm(r)) ** 3)
         J = np.diag(self.J)
         self.k_bdot = bdot_gain(n, self.c.bdot_geomag_inclination_deg * DEG, float(J.min()))
@@ -173,6 +222,14 @@ class CoarseAdcs:
                                          self.c.allowed_error_deg * DEG)
         else:
             self.gains = magnetic_pd_gains(self.J, n)
+        if self.c.gain_design == "lqr":
+            pi_avg = averaged_projection_lvlh(self.field.b_eci_T, r, v, t_s, 2.0 * math.pi / n)
+            self.K_lqr = asymptotic_lqr_gain(self.J, n, pi_avg, self.c.lqr_bandwidth_n,
+                                             self.c.lqr_rate_weight, self.c.lqr_yaw_rate_weight)
+        if tuple(self.c.kp_scale) != (1.0, 1.0, 1.0) or tuple(self.c.kd_scale) != (1.0, 1.0, 1.0):
+            self.gains = type(self.gains)(
+                kp_Nm_per_rad=self.gains.kp_Nm_per_rad * np.asarray(self.c.kp_scale, float),
+                kd_Nms_per_rad=self.gains.kd_Nms_per_rad * np.asarray(self.c.kd_scale, float))
 
     def _clean_readings(self, meas: Measurements, t_s: float) -> list:
         if not self.c.time_sharing:
@@ -206,7 +263,7 @@ class CoarseAdcs:
             if fix.valid:
                 self.nav.update(fix.t_s, fix.r_ecef_m, fix.v_ecef_mps)
                 if self.gains is None:
-                    self._design(self.nav.r_eci_m, self.nav.v_eci_mps)
+                    self._design(self.nav.r_eci_m, self.nav.v_eci_mps, fix.t_s)
         clean = self._clean_readings(meas, t)
         rate_perp = float("nan")
         st = self.mekf.state
@@ -241,11 +298,16 @@ class CoarseAdcs:
                                              self.last.t_s - self.prev.t_s)
             self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
             self.filter_start_s = m.t_s
+            self._noise_switched = False
+            self._hold_torque_bias()
         try:  # a diverging filter overflows on its way to NaN: detected below, no warning
             with np.errstate(over="ignore", invalid="ignore"):
                 self._propagate(m.t_s, r, b_model)
+                resets = self.mekf.state.n_covariance_resets
                 self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
             st = self.mekf.state
+            if st.n_covariance_resets != resets and not self._noise_switched:
+                self._hold_torque_bias()  # the divergence guard's P0 released the held states
             ok = (np.all(np.isfinite(st.q_eci_body)) and np.all(np.isfinite(st.P))
                   and np.all(np.isfinite(st.w_body_radps)))
         except (ValueError, np.linalg.LinAlgError):
@@ -268,20 +330,39 @@ class CoarseAdcs:
         dipole = np.zeros(3)
         ideal = None
         st = self.mekf.state
+        sigma_max = c.point_sigma_deg
+        if self.pointing_since_s is not None and c.point_sigma_exit_deg is not None:
+            sigma_max = c.point_sigma_exit_deg
         pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
                     and t - self.filter_start_s >= c.filter_settle_s
-                    and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < c.point_sigma_deg * DEG)
+                    and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < sigma_max * DEG)
+        if pointing and self.pointing_since_s is None:
+            self.pointing_since_s = t
+        elif not pointing:
+            self.pointing_since_s = None
+        self._switch_noise(t)
         if pointing and self.last is not None:
             r, v = self.nav.state_at(t)
             q_ref = R_to_q(R_eci_lvlh(r, v))
             w_ref = w_lvlh_eci_eci_radps(r, v)
-            ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
-                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+            if self.K_lqr is not None:
+                q_e = q_mul(q_conj(q_ref), st.q_eci_body)
+                angle_vec = 2.0 * (1.0 if q_e[0] >= 0.0 else -1.0) * q_e[1:]
+                rate_rel = st.w_body_radps - q_rotate(q_conj(st.q_eci_body), w_ref)
+                ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
+            else:
+                ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
+                                  self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+            if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
+                ideal = ideal - st.torque_bias_Nm
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
             m_ff = np.zeros(3)
             if c.cancel_residual_dipole:
                 # the rods act for `duty` of the cycle, the residual dipole all of it
-                m_ff = -np.asarray(c.residual_dipole_Am2) / self._duty()
+                m_cal = np.asarray(c.residual_dipole_Am2, dtype=float)
+                if c.cancel_dipole_error and self.mekf.config.dipole_slice is not None:
+                    m_cal = m_cal + st.dipole_error_Am2
+                m_ff = -m_cal / self._duty()
             dipole = saturate_per_axis(
                 dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method) + m_ff,
                 c.m_max_Am2)
@@ -296,6 +377,40 @@ class CoarseAdcs:
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),
                         ideal_torque_body_Nm=ideal)
+
+    def _switch_noise(self, t: float) -> None:
+        """The pointing-phase rate process noise, once the PD law has acted long enough;
+        back to the acquisition value when it stops (or the filter restarts)."""
+        if self._point_noise is None:
+            return
+        want = (self.pointing_since_s is not None
+                and t - self.pointing_since_s >= self.c.point_noise_after_s)
+        if want != self._noise_switched and self.mekf.state is not None:
+            self.mekf.set_rate_noise(self._point_noise if want else self._rate_noise)
+            self._noise_switched = want
+            if want:
+                for sl, sigma, noise in self._held_blocks():
+                    self.mekf.reset_block(sl, sigma, np.zeros(3))
+                    self.mekf.set_block_noise(sl, noise)
+            else:
+                self._hold_torque_bias()
+
+    def _held_blocks(self):
+        """(slice, sigma, noise) of the state groups held at zero outside pointing."""
+        mc, c = self.mekf.config, self.c
+        out = []
+        if c.torque_bias_in_pointing_only and mc.torque_slice is not None:
+            out.append((mc.torque_slice, c.torque_bias_sigma_Nm, mc.torque_bias_noise_Nm_rts))
+        if c.dipole_error_in_pointing_only and mc.dipole_slice is not None:
+            out.append((mc.dipole_slice, c.dipole_error_sigma_Am2, mc.dipole_error_noise_Am2_rts))
+        return out
+
+    def _hold_torque_bias(self) -> None:
+        if self.mekf.state is None:
+            return
+        for sl, _, _ in self._held_blocks():
+            self.mekf.reset_block(sl, 1e-12, np.zeros(3))
+            self.mekf.set_block_noise(sl, 0.0)
 
     def _duty(self) -> float:
         return self.c.actuation_s / self.T if self.c.time_sharing else 1.0
