@@ -1,6 +1,7 @@
 """The coarse ADCS flown in closed loop: the shipped detumble scenarios meet ADC-2 (paper
 section V.B.1; the requirement's own numbers are the expected values: |w| < 0.5 deg/s from
-3 h to the end). Each flies 4 h of simulated time (~30-40 s wall); all are marked slow."""
+3 h to the end), coarse pointing meets ADC-3 and ADC-3.2, and flight rule 1 is what keeps
+ADC-3.2. Each flies 3-4 h of simulated time (~30-40 s wall); all are marked slow."""
 
 from pathlib import Path
 
@@ -40,3 +41,16 @@ def test_flight_rule_1_is_what_keeps_adc_3_2():
         assert result.status == "passed", [(c.metric, c.value) for c in result.checks]
         values[name] = result.checks[0].value
     assert values["coarse_flight_rule1_v1"] > 2.0 * values["coarse_flight_rule1_shared_v1"]
+
+
+@pytest.mark.slow
+def test_coarse_pointing_meets_adc3_and_adc3_2():
+    """Paper section V.B: LVLH hold through the rods from a lost-in-space start with the
+    magnetometer-only filter: ADC-3 per-axis attitude error <= 40 deg and ADC-3.2 estimation
+    error <= 20 deg over the scenario's window (orbits 2-3), orbit knowledge ADC-3.2.2/3.2.3
+    (the file's checks carry the requirements' numbers)."""
+    path = SCENARIOS / "coarse_pointing_v1.toml"
+    result = Simulation(load_scenario(path), str(path)).run()
+    assert result.status == "passed", [(c.requirement, c.value, c.status) for c in result.checks]
+    assert {c.requirement for c in result.checks} >= {"ADC-3", "ADC-3.2", "ADC-3.2.2",
+                                                      "ADC-3.2.3"}
