@@ -222,6 +222,10 @@ BAD = [
         "events[0].value", "expected no value for a mode event"),
     Bad("unknown event action", put("events", [EVENT | {"action": "explode"}]),
         "events[0].action", "expected one of mode, set, fault, target"),
+    Bad("dispersion drawing a scalar for a vector key", put("dispersions", [
+        {"key": "sensors.magnetometer.bias_nT", "distribution": "normal", "sigma": 200.0}]),
+        "dispersions[0]", "a draw gives an invalid sensors.magnetometer.bias_nT: expected an "
+        "array"),
     Bad("unknown pointing target", put("events", [{"t_s": 1.0, "action": "target",
                                                    "target": "moon"}]),
         "events[0].target", "expected one of lvlh, inertial, sun, cubesat"),

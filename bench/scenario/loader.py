@@ -1,5 +1,6 @@
 """Load a scenario file: read, apply --set overrides, parse, cross-check. One clear error."""
 
+import copy
 import dataclasses
 import math
 import tomllib
@@ -386,7 +387,23 @@ def _check_dispersions(s: Scenario, raw: dict, f: str) -> None:
                                                             f"{d.path} is dispersed twice")
         seen.add(d.path)
     if s.dispersions:
-        sample(raw, s.dispersions, f, 0, 0)
+        # one draw, flown through the same validation as the file: a dispersion that cannot
+        # give a valid scenario (e.g. a scalar draw for a vector key) fails here, once,
+        # rather than in every run of a campaign
+        spec = sample(raw, s.dispersions, f, 0, 0)
+        drawn = copy.deepcopy(raw)
+        for text in spec.overrides:
+            keys, value = parse_override(text, f)
+            _apply_override(drawn, keys, value, f)
+        try:
+            parse_table(Scenario, drawn, f)
+        except ScenarioError as exc:
+            i = next((i for i, d in enumerate(s.dispersions) if exc.key.startswith(d.path)),
+                     None)
+            where = "dispersions" if i is None else f"dispersions[{i}]"
+            raise ScenarioError(f, where, f"a draw gives an invalid {exc.key}: {exc.message} "
+                                          "(set the key in the file to give its shape, or "
+                                          "give per-component bounds)") from None
 
 
 def _check_duration_override(s: Scenario, duration_s, f: str) -> Scenario:
