@@ -519,6 +519,32 @@ def test_environment_torque_jacobians_match_finite_differences():
                        rtol=1e-6, atol=1e-14)
 
 
+def _tumble_truth(rhs):
+    """Three orbits of the slow truth tumble from (Q0_TRUE, W0_TUMBLE), DOP853, sampled every
+    DT_SAMPLE; quaternions renormalised."""
+    ts = np.arange(0.0, 3.0 * T_ORBIT, DT_SAMPLE)
+    sol = solve_ivp(rhs, (0.0, ts[-1]), np.concatenate((Q0_TRUE, W0_TUMBLE)), method="DOP853",
+                    rtol=1e-11, atol=1e-13, t_eval=ts)
+    xs = sol.y.T.copy()
+    xs[:, :4] /= np.linalg.norm(xs[:, :4], axis=1)[:, None]
+    return ts, xs
+
+
+def _worst_over_orbits_2_3(f, ts, xs, offset_T=0.0):
+    """Fly filter `f` from a 30° start on noise-free magnetometer samples of the truth `xs`
+    (plus a constant body offset): its largest per-axis error over orbits 2-3, deg."""
+    f.initialize(q_mul(Q0_TRUE, q_from_axis_angle(np.array([0.6, 0.0, 0.8]), math.radians(30))),
+                 W0_TUMBLE, 0.0)
+    errs = []
+    for k, t in enumerate(ts):
+        f.propagate(t)
+        b_model = b_eci_T(t)
+        f.update_mag(t, q_rotate(q_conj(xs[k, :4]), b_model) + offset_T, b_model)
+        if t >= T_ORBIT:
+            errs.append(np.abs(np.degrees(error_angles_321(f.state.q_eci_body, xs[k, :4]))))
+    return float(np.max(errs))
+
+
 def test_torque_bias_states_absorb_an_unmodelled_constant_torque():
     """Truth: a slow tumble under a constant body torque of 20 µN m class (the order of the
     aerodynamic torque plus a residual-dipole calibration error), DOP853. A filter without
@@ -535,25 +561,12 @@ def test_torque_bias_states_absorb_an_unmodelled_constant_torque():
         wdot = np.linalg.solve(INERTIA, tau_true - np.cross(w, INERTIA @ w))
         return np.concatenate((qdot, wdot))
 
-    ts = np.arange(0.0, 3.0 * T_ORBIT, DT_SAMPLE)
-    sol = solve_ivp(rhs, (0.0, ts[-1]), np.concatenate((Q0_TRUE, W0_TUMBLE)), method="DOP853",
-                    rtol=1e-11, atol=1e-13, t_eval=ts)
-    xs = sol.y.T.copy()
-    xs[:, :4] /= np.linalg.norm(xs[:, :4], axis=1)[:, None]
-    q_init = q_mul(Q0_TRUE, q_from_axis_angle(np.array([0.6, 0.0, 0.8]), math.radians(30)))
+    ts, xs = _tumble_truth(rhs)
     worst = {}
     for n_state, sigma in ((6, 0.0), (9, 3e-5)):
         f = MagMekf(MagMekfConfig(torque_bias_sigma_Nm=sigma,
                                   initial_attitude_sigma_rad=math.radians(45)), INERTIA)
-        f.initialize(q_init, W0_TUMBLE, 0.0)
-        errs = []
-        for k, t in enumerate(ts):
-            f.propagate(t)
-            b_model = b_eci_T(t)
-            f.update_mag(t, q_rotate(q_conj(xs[k, :4]), b_model), b_model)
-            if t >= T_ORBIT:
-                errs.append(np.abs(np.degrees(error_angles_321(f.state.q_eci_body, xs[k, :4]))))
-        worst[n_state] = float(np.max(errs))
+        worst[n_state] = _worst_over_orbits_2_3(f, ts, xs)
         if n_state == 9:
             assert np.max(np.abs(f.state.torque_bias_Nm - tau_true)) < 1e-6, f.state.torque_bias_Nm
     print(f"max per-axis error over orbits 2-3: 6 states {worst[6]:.2f}°, 9 states "
@@ -608,26 +621,13 @@ def test_mag_bias_states_absorb_a_constant_sensor_offset():
     recover the offset within 20 nT per axis and hold the attitude to 0.1° over orbits 2-3,
     while the 6-state filter carries a visible error (> 0.3°)."""
     bias = np.array([400e-9, -300e-9, 250e-9])
-    ts = np.arange(0.0, 3.0 * T_ORBIT, DT_SAMPLE)
-    sol = solve_ivp(_rhs, (0.0, ts[-1]), np.concatenate((Q0_TRUE, W0_TUMBLE)), method="DOP853",
-                    rtol=1e-11, atol=1e-13, t_eval=ts, args=(np.zeros(3),))
-    xs = sol.y.T.copy()
-    xs[:, :4] /= np.linalg.norm(xs[:, :4], axis=1)[:, None]
-    q_init = q_mul(Q0_TRUE, q_from_axis_angle(np.array([0.6, 0.0, 0.8]), math.radians(30)))
+    ts, xs = _tumble_truth(lambda t, x: _rhs(t, x, np.zeros(3)))
     worst = {}
     for n_state, sigma in ((6, 0.0), (9, 1e-6)):
         cfg = MagMekfConfig(mag_bias_sigma_T=sigma, initial_attitude_sigma_rad=math.radians(45))
         assert cfg.n_state == n_state
         f = MagMekf(cfg, INERTIA)
-        f.initialize(q_init, W0_TUMBLE, 0.0)
-        errs = []
-        for k, t in enumerate(ts):
-            f.propagate(t)
-            b_model = b_eci_T(t)
-            f.update_mag(t, q_rotate(q_conj(xs[k, :4]), b_model) + bias, b_model)
-            if t >= T_ORBIT:
-                errs.append(np.abs(np.degrees(error_angles_321(f.state.q_eci_body, xs[k, :4]))))
-        worst[n_state] = float(np.max(errs))
+        worst[n_state] = _worst_over_orbits_2_3(f, ts, xs, offset_T=bias)
         if n_state == 9:
             assert np.max(np.abs(f.state.mag_bias_T - bias)) < 20e-9, f.state.mag_bias_T
     print(f"max per-axis error over orbits 2-3: 6 states {worst[6]:.2f}°, 9 states "

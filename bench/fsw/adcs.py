@@ -75,7 +75,6 @@ class Adcs:
     def __init__(self, config: Config | None, context: FswContext):
         c = config or Config()
         self.c = c
-        self.T = context.fsw_period_s
         coarse_mode = "COARSE_POINT" if c.initial_mode == "COARSE_POINT" else "DETUMBLE"
         self.coarse = CoarseAdcs(replace(c.coarse, initial_mode=coarse_mode), context)
         self.fine = FineAdcs(c.fine, context)
@@ -102,12 +101,12 @@ class Adcs:
         self.fine.command_target(target)
 
     # -- the cycle ----------------------------------------------------------------------------
-    def _switch(self, mode: str, why: str, t: float | None = None) -> None:
+    def _switch(self, mode: str, why: str) -> None:
         if mode != self.mode:
             self._note = f"{self.mode} -> {mode}: {why}"
             self.mode = mode
             if mode == "FINE_POINT":
-                self.fine_since = self._t if t is None else t
+                self.fine_since = self._t
 
     def _watch(self, meas: Measurements) -> None:
         """Tracker validity and wheel health from this cycle's messages."""

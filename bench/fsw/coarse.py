@@ -39,14 +39,14 @@ import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
-from bench.astro.quaternion import R_to_q, q_conj, q_mul, q_rotate
+from bench.astro.quaternion import R_to_q, q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
-from bench.fsw.control.pd import pd_torque
+from bench.fsw.control.pd import attitude_rate_errors, pd_torque
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
 from bench.fsw.estimation.message import estimate_message
@@ -346,9 +346,8 @@ class CoarseAdcs:
             q_ref = R_to_q(R_eci_lvlh(r, v))
             w_ref = w_lvlh_eci_eci_radps(r, v)
             if self.K_lqr is not None:
-                q_e = q_mul(q_conj(q_ref), st.q_eci_body)
-                angle_vec = 2.0 * (1.0 if q_e[0] >= 0.0 else -1.0) * q_e[1:]
-                rate_rel = st.w_body_radps - q_rotate(q_conj(st.q_eci_body), w_ref)
+                angle_vec, rate_rel = attitude_rate_errors(q_ref, st.q_eci_body,
+                                                           st.w_body_radps, w_ref)
                 ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
             else:
                 ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,

@@ -35,7 +35,7 @@ from bench.astro.quaternion import (
 from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
-from bench.hardware.common import site_mount
+from bench.hardware.common import angle_between, site_mount
 from bench.scenario.errors import ScenarioError
 from bench.scenario.fields import parse_table
 from bench.scenario.schema import SENSOR_NAMES, Scenario
@@ -50,11 +50,6 @@ from bench.verify.results import RunResult
 NS = 1_000_000_000
 NAN3 = np.full(3, np.nan)
 W_EARTH_ECEF_RADPS = np.array([0.0, 0.0, W_EARTH_ERA_RADPS])
-
-
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (rad) between two vectors."""
-    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
 
 
 def _ns(seconds: float) -> int:
@@ -116,14 +111,13 @@ class Simulation:
         fsw_cls = load_flight_software(s.fsw.entry)
         config_cls = getattr(fsw_cls, "Config", None)
         config = parse_table(config_cls, s.fsw.config, file, "fsw.config") if config_cls else None
+        self._p_imager_body = site_mount(self.plant.model, names.IMAGER_SITES[0]).pos_body_m
         context = FswContext(epoch_utc_iso=s.time.epoch_utc, fsw_period_s=s.rates.fsw_period_s,
                              inertia_kgm2=inertia_matrix(s.spacecraft.inertia_kgm2)
                              if fsw_inertia_kgm2 is None else np.asarray(fsw_inertia_kgm2),
                              q_body_star_tracker=site_mount(self.plant.model,
                                                             names.STAR_TRACKER_SITE).q_body_sensor,
-                             p_body_imager_m=site_mount(self.plant.model,
-                                                        names.IMAGER_SITES[0]).pos_body_m)
-        self._p_imager_body = site_mount(self.plant.model, names.IMAGER_SITES[0]).pos_body_m
+                             p_body_imager_m=self._p_imager_body)
         self.target = PointingTarget()  # the commanded target, for the truth reference
         try:
             self.fsw = fsw_cls(config, context)
@@ -340,11 +334,11 @@ class Simulation:
             d = rho - R_eci_body @ self._p_imager_body
             los = d / np.linalg.norm(d)
             x["cubesat_range_m"] = float(np.linalg.norm(rho))
-            x["los_pointing_error_rad"] = _angle(R_eci_body[:, 2], los)
+            x["los_pointing_error_rad"] = angle_between(R_eci_body[:, 2], los)
             est = self.commands.estimate
             if est is not None and est.target_rel_eci_m is not None:
                 rho_est = np.asarray(est.target_rel_eci_m, dtype=float)
-                x["los_estimate_error_rad"] = _angle(rho_est, rho)
+                x["los_estimate_error_rad"] = angle_between(rho_est, rho)
                 x["range_estimate_error_m"] = float(np.linalg.norm(rho_est)
                                                     - np.linalg.norm(rho))
         if self.target.kind == "cubesat" and los is None:

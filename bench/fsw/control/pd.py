@@ -13,11 +13,20 @@ import numpy as np
 from bench.astro.quaternion import q_conj, q_mul, q_rotate
 
 
+def attitude_rate_errors(q_eci_ref: np.ndarray, q_eci_body: np.ndarray,
+                         w_body_radps: np.ndarray, w_ref_eci_radps: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(2 sgn(q_e,w) q_e,vec, ω̂ − ω_ref in body axes): the error angles (first order) and
+    the rate relative to the reference."""
+    q_e = q_mul(q_conj(q_eci_ref), q_eci_body)
+    angle_vec = 2.0 * np.sign(q_e[0] if q_e[0] != 0 else 1.0) * q_e[1:]
+    return angle_vec, w_body_radps - q_rotate(q_conj(q_eci_body), w_ref_eci_radps)
+
+
 def pd_torque(q_eci_ref: np.ndarray, q_eci_body: np.ndarray, w_body_radps: np.ndarray,
               w_ref_eci_radps: np.ndarray, kp_Nm_per_rad: np.ndarray,
               kd_Nms_per_rad: np.ndarray) -> np.ndarray:
     """Ideal control torque, N m, body axes."""
-    q_e = q_mul(q_conj(q_eci_ref), q_eci_body)
-    angle_vec = 2.0 * np.sign(q_e[0] if q_e[0] != 0 else 1.0) * q_e[1:]
-    w_ref_body = q_rotate(q_conj(q_eci_body), w_ref_eci_radps)
-    return -kp_Nm_per_rad * angle_vec - kd_Nms_per_rad * (w_body_radps - w_ref_body)
+    angle_vec, rate_rel = attitude_rate_errors(q_eci_ref, q_eci_body, w_body_radps,
+                                               w_ref_eci_radps)
+    return -kp_Nm_per_rad * angle_vec - kd_Nms_per_rad * rate_rel
