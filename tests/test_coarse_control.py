@@ -206,3 +206,52 @@ def test_pointing_gate_hysteresis_and_pointing_phase_states():
         assert (a.pointing_since_s is not None) == keeps
         if not keeps:  # back to the acquisition set-up: states held again
             assert a.mekf.state.P[ts_, ts_][0, 0] < 1e-20
+
+
+def test_filter_bank_prunes_unlikely_filters_and_resolves_when_the_rest_agree():
+    """CoarseAdcs with 4 lost-in-space hypotheses: the most likely filter is the estimate;
+    one more than `hypothesis_prune_nll` less likely is dropped; the bank stays while a
+    likely rival disagrees by more than `hypothesis_agree_deg`, and resolves once they agree
+    (or the window is over); the PD law waits for the resolution."""
+    import math
+
+    from bench.astro.quaternion import q_from_axis_angle
+    from bench.fsw.coarse import CoarseAdcs, Config
+    from bench.fsw.interface import FswContext
+
+    J = np.diag([3.78, 3.80, 1.21])
+    a = CoarseAdcs(Config(initial_mode="COARSE_POINT", lost_in_space_hypotheses=4,
+                          hypothesis_prune_nll=50.0, hypothesis_agree_deg=20.0,
+                          hypothesis_window_s=3000.0),
+                   FswContext("2026-03-20T12:00:00Z", 1.0, J))
+    from bench.fsw.coarse import _Clean
+
+    a.prev = _Clean(-1.0, np.array([2e-5, 0.0, 1e-5]))
+    a.last = _Clean(0.0, np.array([2e-5, 1e-8, 1e-5]))
+    a._start_filters(0.0)
+    bank = [a.mekf] + a.rivals
+    assert len(bank) == 4 and a.filter_start_s == 0.0
+    z = np.array([0.0, 0.0, 1.0])
+    for f, nll, angle in zip(bank, (30.0, 10.0, 70.0, 12.0), (0.0, 100.0, 40.0, 130.0),
+                             strict=True):
+        f.state.neg_log_likelihood = nll
+        f.state.q_eci_body = q_from_axis_angle(z, math.radians(angle))
+    a._resolve_bank(100.0)
+    assert a.mekf is bank[1]  # the most likely
+    assert a.rivals == [bank[3], bank[0]]  # bank[2]: 60 above the best, pruned
+    assert a.bank_resolved_s is None
+    bank[3].state.neg_log_likelihood = 100.0  # now 90 above: pruned; bank[0] 80° off stays
+    bank[0].state.q_eci_body = q_from_axis_angle(z, math.radians(20.0))
+    a._resolve_bank(200.0)
+    assert a.rivals == [bank[0]]
+    bank[0].state.q_eci_body = q_from_axis_angle(z, math.radians(85.0))  # 15° from the best
+    a._resolve_bank(300.0)
+    assert a.rivals == [] and a.mekf is bank[1] and a.bank_resolved_s == 300.0
+    # the window: a disagreeing likely rival is dropped once it is over
+    a._start_filters(1000.0)
+    for f in [a.mekf] + a.rivals:
+        f.state.neg_log_likelihood = 0.0
+    a._resolve_bank(3999.0)
+    assert len(a.rivals) == 3
+    a._resolve_bank(4000.0)
+    assert a.rivals == []

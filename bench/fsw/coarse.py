@@ -48,6 +48,7 @@ from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
 from bench.fsw.control.pd import attitude_rate_errors, pd_torque
 from bench.fsw.control.rods import dipole_for_torque
+from bench.fsw.estimation.hypotheses import HYPOTHESIS_COUNTS, attitude_hypotheses
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
 from bench.fsw.estimation.message import estimate_message
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
@@ -122,6 +123,16 @@ class Config:
     # Calibration-error states of the residual dipole in the filter (0: not estimated).
     dipole_error_sigma_Am2: float = 0.0
     dipole_error_noise_Am2_rts: float = 1e-6
+    # Lost-in-space start as a bank of filters from 1, 4 or 12 attitudes covering the rotation
+    # group (estimation/hypotheses.py). The most likely one (innovation likelihood) is the
+    # estimate; a filter whose negative log-likelihood exceeds the best's by more than
+    # `hypothesis_prune_nll` is dropped; the bank resolves to the best once every remaining
+    # filter agrees with it within `hypothesis_agree_deg`, or after `hypothesis_window_s`.
+    # The PD law waits for that (and for `filter_settle_s`).
+    lost_in_space_hypotheses: int = 1
+    hypothesis_prune_nll: float = 50.0
+    hypothesis_agree_deg: float = 20.0
+    hypothesis_window_s: float = 5677.0
 
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
@@ -132,6 +143,11 @@ class Config:
             raise ValueError("torque_method must be projection or clip")
         if not 0 < self.actuation_s:
             raise ValueError("actuation_s must be > 0")
+        if self.lost_in_space_hypotheses not in HYPOTHESIS_COUNTS:
+            raise ValueError(f"lost_in_space_hypotheses must be one of {HYPOTHESIS_COUNTS}")
+        for name in ("hypothesis_prune_nll", "hypothesis_agree_deg", "hypothesis_window_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")
 
 
 @dataclass
@@ -181,6 +197,8 @@ class CoarseAdcs:
                                           mag_bias_sigma_T=c.mag_bias_sigma_nT * 1e-9,
                                           mag_bias_noise_T_rts=c.mag_bias_noise_nT_rts * 1e-9),
                             J)
+        self.rivals: list[MagMekf] = []  # the other hypotheses of a lost-in-space start
+        self.bank_resolved_s = None  # when the bank last resolved to one filter
         self.modes = _ModeState(c.initial_mode)
         self.prev: _Clean | None = None
         self.last: _Clean | None = None
@@ -201,6 +219,7 @@ class CoarseAdcs:
         self.modes = _ModeState(mode)
         if mode == "DETUMBLE":  # as on the autonomous fall-back: the estimate is dropped
             self.mekf.state = None
+            self.rivals = []
 
     def start_pointing(self, q_eci_body: np.ndarray, w_body_radps: np.ndarray, t_s: float,
                        sigma_att_rad: float = 2.0 * DEG) -> None:
@@ -210,6 +229,7 @@ class CoarseAdcs:
         P = self.mekf.initial_covariance()
         P[:3, :3] = np.eye(3) * sigma_att_rad ** 2
         self.mekf.initialize(q_eci_body, w_body_radps, t_s, P)
+        self.rivals = []
         self.filter_start_s = t_s
 
     # -- helpers --------------------------------------------------------------------------
@@ -255,6 +275,7 @@ class CoarseAdcs:
         elif ms.mode == "COARSE_POINT" and r > c.detumble_rate_deg_s * DEG:
             ms.mode = "DETUMBLE"
             self.mekf.state = None
+            self.rivals = []
 
     # -- the cycle ------------------------------------------------------------------------
     def step(self, meas: Measurements) -> Commands:
@@ -280,8 +301,9 @@ class CoarseAdcs:
         if self.modes.mode == "COARSE_POINT" and st is not None and self.mekf.state is not None:
             rate_perp = float(np.linalg.norm(self.mekf.state.w_body_radps))
         self._update_mode(t, rate_perp)
-        if self.mekf.state is not None:  # to the start of this cycle
-            self._propagate(t)
+        if self.mekf.state is not None:  # to the start of this cycle, where the torque changes
+            for f in [self.mekf] + self.rivals:
+                self._propagate(t, f=f)
         return self._control(t)
 
     def _filter(self, m) -> None:
@@ -294,36 +316,71 @@ class CoarseAdcs:
         if self.mekf.state is None:
             if self.prev is None:
                 return
-            w0 = rate_from_two_field_samples(self.prev.b_body_T, self.last.b_body_T,
-                                             self.last.t_s - self.prev.t_s)
-            self.mekf.initialize(np.array([1.0, 0.0, 0.0, 0.0]), w0, m.t_s)
-            self.filter_start_s = m.t_s
-            self._noise_switched = False
-            self._hold_torque_bias()
+            self._start_filters(m.t_s)
+        if not self._run_filter(self.mekf, m, r, b_model):
+            if not self.rivals:  # diverged: restart from the next two readings
+                self.mekf.state = None
+                self.filter_restarts += 1
+                return
+            self.mekf = self.rivals.pop(0)
+        self.rivals = [f for f in self.rivals if self._run_filter(f, m, r, b_model)]
+        if self.rivals:
+            self._resolve_bank(m.t_s)
+
+    def _resolve_bank(self, t_s: float) -> None:
+        """The most likely filter becomes the estimate; prune the unlikely ones; drop the
+        rest once they agree with the best (or the window is over)."""
+        c = self.c
+        bank = sorted([self.mekf] + self.rivals, key=lambda f: f.state.neg_log_likelihood)
+        best = bank[0]
+        nll0 = best.state.neg_log_likelihood
+        rivals = [f for f in bank[1:]
+                  if f.state.neg_log_likelihood - nll0 <= c.hypothesis_prune_nll]
+        q0 = best.state.q_eci_body
+        agree = all(2.0 * math.acos(min(1.0, abs(float(f.state.q_eci_body @ q0))))
+                    <= c.hypothesis_agree_deg * DEG for f in rivals)
+        self.mekf = best
+        self.rivals = [] if agree or t_s - self.filter_start_s >= c.hypothesis_window_s else rivals
+        if not self.rivals:
+            self.bank_resolved_s = t_s
+
+    def _start_filters(self, t_s: float) -> None:
+        """The filter (or the bank of `lost_in_space_hypotheses`) from the last two clean
+        readings: rate from Eq. 68, attitude unknown (the config's lost-in-space sigma)."""
+        w0 = rate_from_two_field_samples(self.prev.b_body_T, self.last.b_body_T,
+                                         self.last.t_s - self.prev.t_s)
+        bank = [self.mekf] + [MagMekf(self.mekf.config, self.J)
+                              for _ in range(self.c.lost_in_space_hypotheses - 1)]
+        for f, q0 in zip(bank, attitude_hypotheses(len(bank)), strict=True):
+            f.initialize(q0, w0, t_s)
+            self._hold_torque_bias(f)
+        self.rivals = bank[1:]
+        self.filter_start_s = t_s
+        self._noise_switched = False
+
+    def _run_filter(self, f: MagMekf, m, r, b_model) -> bool:
+        """Propagate `f` to the reading and update it; False if it diverged."""
         try:  # a diverging filter overflows on its way to NaN: detected below, no warning
             with np.errstate(over="ignore", invalid="ignore"):
-                self._propagate(m.t_s, r, b_model)
-                resets = self.mekf.state.n_covariance_resets
-                self.mekf.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
-            st = self.mekf.state
+                self._propagate(m.t_s, r, b_model, f)
+                resets = f.state.n_covariance_resets
+                f.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
+            st = f.state
             if st.n_covariance_resets != resets and not self._noise_switched:
-                self._hold_torque_bias()  # the divergence guard's P0 released the held states
-            ok = (np.all(np.isfinite(st.q_eci_body)) and np.all(np.isfinite(st.P))
-                  and np.all(np.isfinite(st.w_body_radps)))
+                self._hold_torque_bias(f)  # the divergence guard's P0 released the held states
+            return bool(np.all(np.isfinite(st.q_eci_body)) and np.all(np.isfinite(st.P))
+                        and np.all(np.isfinite(st.w_body_radps)))
         except (ValueError, np.linalg.LinAlgError):
-            ok = False
-        if not ok:  # diverged: restart from the next two readings
-            self.mekf.state = None
-            self.filter_restarts += 1
+            return False
 
-    def _propagate(self, t: float, r=None, b_model=None) -> None:
-        """Filter to t with the known torques: the rods' (commanded, duty-averaged), gravity
-        gradient at the onboard position, the calibrated residual dipole's m × b and the
-        estimated torque bias (inside MagMekf)."""
+    def _propagate(self, t: float, r=None, b_model=None, f: MagMekf | None = None) -> None:
+        """Filter `f` (default: the estimate) to t with the known torques: the rods'
+        (commanded, duty-averaged), gravity gradient at the onboard position, the calibrated
+        residual dipole's m × b and the estimated torque bias (inside MagMekf)."""
         if r is None:
             r, _ = self.nav.state_at(t)
             b_model = self.field.b_eci_T(t, r)
-        self.mekf.propagate(t, self.torque_est, r_eci_m=r, b_eci_T=b_model)
+        (f or self.mekf).propagate(t, self.torque_est, r_eci_m=r, b_eci_T=b_model)
 
     def _control(self, t: float) -> Commands:
         c = self.c
@@ -334,7 +391,7 @@ class CoarseAdcs:
         if self.pointing_since_s is not None and c.point_sigma_exit_deg is not None:
             sigma_max = c.point_sigma_exit_deg
         pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
-                    and t - self.filter_start_s >= c.filter_settle_s
+                    and not self.rivals and t - self.filter_start_s >= c.filter_settle_s
                     and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < sigma_max * DEG)
         if pointing and self.pointing_since_s is None:
             self.pointing_since_s = t
@@ -404,12 +461,13 @@ class CoarseAdcs:
             out.append((mc.dipole_slice, c.dipole_error_sigma_Am2, mc.dipole_error_noise_Am2_rts))
         return out
 
-    def _hold_torque_bias(self) -> None:
-        if self.mekf.state is None:
+    def _hold_torque_bias(self, f: MagMekf | None = None) -> None:
+        f = f or self.mekf
+        if f.state is None:
             return
         for sl, _, _ in self._held_blocks():
-            self.mekf.reset_block(sl, 1e-12, np.zeros(3))
-            self.mekf.set_block_noise(sl, 0.0)
+            f.reset_block(sl, 1e-12, np.zeros(3))
+            f.set_block_noise(sl, 0.0)
 
     def _duty(self) -> float:
         return self.c.actuation_s / self.T if self.c.time_sharing else 1.0

@@ -216,6 +216,11 @@ class MagMekfState:
     recent_nis: the NIS of the last ``config.reset_window`` updates (divergence guard).
     n_covariance_resets: how many times the divergence guard reset P to P0.
     n_rejected: updates not applied by the innovation gate.
+    neg_log_likelihood: −ln p of the innovation sequence since `MagMekf.initialize`,
+        Σ ½(νᵀS⁻¹ν + ln det 2πS) over every update (gated ones included): the score that
+        ranks rival filters started from different attitudes (multiple-model estimation,
+        Bar-Shalom, Li & Kirubarajan, "Estimation with Applications to Tracking and
+        Navigation", 2001, §11.6.2).
     """
 
     q_eci_body: np.ndarray
@@ -227,6 +232,7 @@ class MagMekfState:
     recent_nis: list[float] = field(default_factory=list)
     n_covariance_resets: int = 0
     n_rejected: int = 0
+    neg_log_likelihood: float = 0.0
     torque_bias_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     dipole_error_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     mag_bias_T: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -662,6 +668,7 @@ class MagMekf:
         nx = c.n_state
         P = s.P
         nis = float(nu @ np.linalg.solve(S, nu))
+        s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
         if nis > c.gate_nis:  # an outlier (e.g. a reading with the rods on): not applied
             s.innovation, s.nis = nu, nis
             s.n_rejected += 1
