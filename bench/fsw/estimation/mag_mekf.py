@@ -60,9 +60,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate, q_to_rotvec
-from bench.astro.vector import cross3
+from bench.fsw.estimation import mekf_kernels as kernels
+from bench.fsw.estimation.mekf_kernels import discretize, expm_taylor, skew
+
+__all__ = ["DEFAULT_RATE_NOISE", "MagMekf", "MagMekfConfig", "MagMekfState",
+           "attitude_error_vector", "discretize", "environment_torque", "error_dynamics_matrix",
+           "expm_taylor", "linearization_noise", "measurement_jacobian", "nees",
+           "predicted_field_body", "propagate_rigid_body", "rate_from_two_field_samples",
+           "reset_jacobian", "skew"]
 
 # Default rate process noise. Unmodelled torque: the paper's Table IX worst case is the
 # residual magnetic torque, 50 uN m; on Ixx ≈ 3.8 kg m^2 that is a = 1.3e-5 rad/s^2. It is
@@ -231,12 +237,6 @@ class MagMekfState:
     dipole_error_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     mag_bias_T: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: ``skew(a) @ b == np.cross(a, b)``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def predicted_field_body(q_eci_body: np.ndarray, b_eci_T: np.ndarray) -> np.ndarray:
     """Measurement function: the field in body axes, ``b̂ = R(q̂)ᵀ b_eci``."""
     return q_rotate(q_conj(q_eci_body), b_eci_T)
@@ -250,7 +250,7 @@ def measurement_jacobian(b_pred_body: np.ndarray, n_state: int = 6) -> np.ndarra
     On the vector part of δq (δθ = 2 δq_v) this is ``+2[b̂×]`` (DESIGN §5).
     """
     H = np.zeros((3, n_state))
-    H[:, 0:3] = skew(b_pred_body)
+    H[:, 0:3] = skew(np.asarray(b_pred_body, dtype=float))
     return H
 
 
@@ -275,6 +275,13 @@ def linearization_noise(b_pred_body: np.ndarray, P_att: np.ndarray) -> np.ndarra
     return np.array([[2.0 * float(np.sum(A[i] * A[j].T)) for j in range(3)] for i in range(3)])
 
 
+_NONE3 = np.zeros(3)  # stands for an absent optional vector in the compiled kernels
+
+
+def _vec3(v) -> np.ndarray:
+    return _NONE3 if v is None else np.asarray(v, dtype=float)
+
+
 def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
                           h_wheels_body_Nms: np.ndarray | None = None,
                           inertia_inv: np.ndarray | None = None, *,
@@ -297,92 +304,28 @@ def error_dynamics_matrix(w_body_radps: np.ndarray, inertia_kgm2: np.ndarray,
     gravity gradient ``τ = 3μ/r⁵ r × J r`` (r_body_m given):
     ``∂τ/∂δθ = 3μ/r⁵ ([r×] J − [(J r)×]) [r×]``; residual dipole ``τ = m × b``
     (b_body_T and m_res_body_Am2 given): ``∂τ/∂δθ = [m×][b×]``.
+    The compiled `mekf_kernels.error_dynamics` with None mapped to its flags.
     """
-    w = np.asarray(w_body_radps, dtype=float)
     J = np.asarray(inertia_kgm2, dtype=float)
-    h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
-    Jinv = np.linalg.inv(J) if inertia_inv is None else inertia_inv
-    W = skew(w)
-    F = np.zeros((n_state, n_state))
-    F[0:3, 0:3] = -W
-    F[0:3, 3:6] = np.eye(3)
-    F[3:6, 3:6] = Jinv @ (skew(J @ w + h) - W @ J)
-    dtau = np.zeros((3, 3))
-    if r_body_m is not None:
-        r = np.asarray(r_body_m, dtype=float)
-        k = 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5
-        R = skew(r)
-        dtau += k * (R @ J - skew(J @ r)) @ R
-    if b_body_T is not None and m_res_body_Am2 is not None:
-        dtau += skew(np.asarray(m_res_body_Am2, dtype=float)) @ skew(np.asarray(b_body_T, float))
-    F[3:6, 0:3] = Jinv @ dtau
-    if torque_slice is not None:
-        F[3:6, torque_slice] = Jinv * torque_bias_scale
-    if dipole_slice is not None and b_body_T is not None:  # τ = m × b: ∂τ/∂m = −[b×]
-        F[3:6, dipole_slice] = -Jinv @ skew(np.asarray(b_body_T, dtype=float))
-    return F
+    Jinv = np.linalg.inv(J) if inertia_inv is None else np.asarray(inertia_inv, dtype=float)
+    return kernels.error_dynamics(
+        np.asarray(w_body_radps, dtype=float), J, _vec3(h_wheels_body_Nms), Jinv,
+        _vec3(r_body_m), _vec3(b_body_T), _vec3(m_res_body_Am2), r_body_m is not None,
+        b_body_T is not None, b_body_T is not None and m_res_body_Am2 is not None,
+        n_state, -1 if torque_slice is None else torque_slice.start,
+        -1 if dipole_slice is None else dipole_slice.start, float(torque_bias_scale))
 
 
 def environment_torque(q_eci_body: np.ndarray, inertia_kgm2: np.ndarray,
                        r_eci_m: np.ndarray | None, b_eci_T: np.ndarray | None,
                        m_res_body_Am2: np.ndarray | None) -> np.ndarray:
     """The modelled attitude-dependent torques, body axes, N m: gravity gradient
-    ``3μ/r⁵ r_b × J r_b`` (paper Eq. 5) and the residual-dipole torque ``m × b_b``."""
-    tau = np.zeros(3)
-    qc = q_conj(q_eci_body)
-    if r_eci_m is not None:
-        r = q_rotate(qc, r_eci_m)
-        tau += 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5 * cross3(r, inertia_kgm2 @ r)
-    if b_eci_T is not None and m_res_body_Am2 is not None:
-        tau += cross3(m_res_body_Am2, q_rotate(qc, b_eci_T))
-    return tau
-
-
-def discretize(F: np.ndarray, Qc: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Φ = expm(F dt) and Qd = ∫₀^dt Φ(s) Qc Φ(s)ᵀ ds by Van Loan's method (F held constant).
-
-    The 12x12 block exponential is `expm_taylor` (scipy's Padé ``expm`` costs ~3 ms per
-    call on these small matrices, which made the filter the bench's bottleneck).
-    """
-    n = F.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -F
-    M[:n, n:] = Qc
-    M[n:, n:] = F.T
-    E = expm_taylor(M * dt_s)
-    Phi = E[n:, n:].T
-    Qd = Phi @ E[:n, n:]
-    return Phi, 0.5 * (Qd + Qd.T)
-
-
-def expm_taylor(A: np.ndarray, order: int = 10) -> np.ndarray:
-    """Matrix exponential by scaling and squaring a truncated Taylor series.
-
-    A is scaled by 2^-s so that its 1-norm is ≤ 1/2, the series is summed to ``order``
-    (truncation ≤ 0.5^11/11! ≈ 1e-11 relative), then squared s times (Moler & Van Loan
-    2003, "Nineteen dubious ways to compute the exponential of a matrix", method 3).
-    Accurate to ~1e-12 against scipy's ``expm`` for the filter's matrices (tested).
-    """
-    norm = float(np.max(np.sum(np.abs(A), axis=0)))
-    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
-    X = A / (2.0 ** s)
-    E = np.eye(A.shape[0]) + X
-    term = X
-    for k in range(2, order + 1):
-        term = term @ X / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
-def _derivative(q, w, J, Jinv, tau, h, env):
-    # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ (+ the attitude-dependent torques)
-    qdot = 0.5 * q_mul(q, np.array([0.0, w[0], w[1], w[2]]))
-    if env is not None:
-        tau = tau + environment_torque(q, J, *env)
-    wdot = Jinv @ (tau - cross3(w, J @ w + h))
-    return qdot, wdot
+    ``3μ/r⁵ r_b × J r_b`` (paper Eq. 5) and the residual-dipole torque ``m × b_b``
+    (`mekf_kernels.environment_torque`)."""
+    return kernels.environment_torque(
+        np.asarray(q_eci_body, dtype=float), np.asarray(inertia_kgm2, dtype=float),
+        _vec3(r_eci_m), _vec3(b_eci_T), _vec3(m_res_body_Am2), r_eci_m is not None,
+        b_eci_T is not None and m_res_body_Am2 is not None)
 
 
 def propagate_rigid_body(q_eci_body: np.ndarray, w_body_radps: np.ndarray, dt_s: float,
@@ -398,38 +341,22 @@ def propagate_rigid_body(q_eci_body: np.ndarray, w_body_radps: np.ndarray, dt_s:
 
     Torque, wheel momentum, position and field are held constant (zero-order hold) over the
     interval; the gravity-gradient and residual-dipole torques (`environment_torque`) follow
-    the attitude inside it. The quaternion is renormalised after every sub-step.
+    the attitude inside it. The quaternion is renormalised after every sub-step
+    (`mekf_kernels.rk4_step`).
     """
     J = np.asarray(inertia_kgm2, dtype=float)
     Jinv = np.linalg.inv(J)
-    tau = np.zeros(3) if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
-    h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
-    env = _env(r_eci_m, b_eci_T, m_res_body_Am2)
+    tau, h = _vec3(torque_body_Nm), _vec3(h_wheels_body_Nms)
+    r, b, m = _vec3(r_eci_m), _vec3(b_eci_T), _vec3(m_res_body_Am2)
+    use_gravity = r_eci_m is not None
+    use_dipole = b_eci_T is not None and m_res_body_Am2 is not None
     q = np.asarray(q_eci_body, dtype=float)
     w = np.asarray(w_body_radps, dtype=float)
     n = max(1, math.ceil(dt_s / max_substep_s - 1e-9))
     hstep = dt_s / n
     for _ in range(n):
-        q, w = _rk4_step(q, w, hstep, J, Jinv, tau, h, env)
+        q, w = kernels.rk4_step(q, w, hstep, J, Jinv, tau, h, r, b, m, use_gravity, use_dipole)
     return q, w
-
-
-def _env(r_eci_m, b_eci_T, m_res_body_Am2):
-    if r_eci_m is None and (b_eci_T is None or m_res_body_Am2 is None):
-        return None
-    return (None if r_eci_m is None else np.asarray(r_eci_m, float),
-            None if b_eci_T is None else np.asarray(b_eci_T, float),
-            None if m_res_body_Am2 is None else np.asarray(m_res_body_Am2, float))
-
-
-def _rk4_step(q, w, dt, J, Jinv, tau, h, env=None):
-    k1q, k1w = _derivative(q, w, J, Jinv, tau, h, env)
-    k2q, k2w = _derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h, env)
-    k3q, k3w = _derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h, env)
-    k4q, k4w = _derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h, env)
-    q = q + dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-    w = w + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
-    return q_normalize(q), w
 
 
 class MagMekf:
@@ -567,33 +494,22 @@ class MagMekf:
             raise ValueError(f"cannot propagate backwards from t = {s.t_s} s to {t_s} s")
         if dt <= 1e-9:
             return s
+        c = self.config
         tau = np.zeros(3) if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
         h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
-        n = max(1, math.ceil(dt / self.config.max_substep_s - 1e-9))
-        step = dt / n
-        q, w, P = s.q_eci_body, s.w_body_radps, s.P
-        nx = self.config.n_state
-        ts_, ds_ = self.config.torque_slice, self.config.dipole_slice
+        ts_, ds_ = c.torque_slice, c.dipole_slice
         m_res = self._m_res
         if ds_ is not None:
             m_res = (np.zeros(3) if m_res is None else m_res) + s.dipole_error_Am2
-        env = _env(r_eci_m, b_eci_T, m_res)
         if ts_ is not None:
             tau = tau + torque_bias_scale * s.torque_bias_Nm
-        for _ in range(n):
-            q_next, w_next = _rk4_step(q, w, step, self._J, self._Jinv, tau, h, env)
-            # F at the sub-step's mid rate: Φ is then second-order accurate in the step.
-            qc = q_conj(q)
-            F = error_dynamics_matrix(
-                0.5 * (w + w_next), self._J, h, self._Jinv,
-                r_body_m=None if r_eci_m is None else q_rotate(qc, r_eci_m),
-                b_body_T=None if b_eci_T is None else q_rotate(qc, b_eci_T),
-                m_res_body_Am2=m_res, n_state=nx, torque_slice=ts_, dipole_slice=ds_,
-                torque_bias_scale=torque_bias_scale)
-            Phi, Qd = discretize(F, self._Qc, step)
-            P = Phi @ P @ Phi.T + Qd
-            q, w = q_next, w_next
-        s.q_eci_body, s.w_body_radps, s.P = q, w, 0.5 * (P + P.T)
+        s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(
+            s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
+            self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(m_res),
+            r_eci_m is not None, b_eci_T is not None,
+            b_eci_T is not None and m_res is not None,
+            -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
+            float(torque_bias_scale))
         s.t_s = float(t_s)
         return s
 
@@ -657,24 +573,16 @@ class MagMekf:
 
     def _correct(self, nu: np.ndarray, H: np.ndarray, S: np.ndarray, R: np.ndarray
                  ) -> np.ndarray:
-        """Gate, Kalman gain (Eq. 53), Joseph covariance, multiplicative reset, guard."""
+        """Gate, Kalman gain (Eq. 53), Joseph covariance, multiplicative reset
+        (`mekf_kernels.correct`), then the divergence guard."""
         s, c = self.state, self.config
-        nx = c.n_state
-        P = s.P
-        nis = float(nu @ np.linalg.solve(S, nu))
-        if nis > c.gate_nis:  # an outlier (e.g. a reading with the rods on): not applied
-            s.innovation, s.nis = nu, nis
+        nis, applied, dx, P = kernels.correct(s.P, nu, H, S, R, c.gate_nis)
+        s.innovation, s.nis = nu, nis
+        if not applied:  # an outlier (e.g. a reading with the rods on): not applied
             s.n_rejected += 1
             self._guard(nis)
             return nu.copy()
-        K = np.linalg.solve(S, H @ P).T  # S symmetric: K = P Hᵀ S⁻¹
-        dx = K @ nu
-        IKH = np.eye(nx) - K @ H
-        P = IKH @ P @ IKH.T + K @ R @ K.T
-        dtheta = dx[0:3]
-        G = reset_jacobian(dtheta, nx)
-        P = G @ P @ G.T
-        s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dtheta)))
+        s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dx[0:3])))
         s.w_body_radps = s.w_body_radps + dx[3:6]
         if c.torque_slice is not None:
             s.torque_bias_Nm = s.torque_bias_Nm + dx[c.torque_slice]
@@ -682,8 +590,7 @@ class MagMekf:
             s.dipole_error_Am2 = s.dipole_error_Am2 + dx[c.dipole_slice]
         if c.mag_bias_slice is not None:
             s.mag_bias_T = s.mag_bias_T + dx[c.mag_bias_slice]
-        s.P = 0.5 * (P + P.T)
-        s.innovation, s.nis = nu, nis
+        s.P = P
         self._guard(nis)
         return nu.copy()
 
@@ -700,15 +607,9 @@ class MagMekf:
 
 
 def reset_jacobian(dtheta_rad: np.ndarray, n_state: int = 6) -> np.ndarray:
-    """G (n x n) mapping the post-update error onto the reset estimate's error.
-
-    After ``q̂⁺ = q̂ ⊗ δq(a)`` the true error is ``log(δq(a)⁻¹ ⊗ δq(b))``
-    ``= (b − a) − ½ a × b + O(3) = (I − ½[a×])(b − a) + O(3)`` (BCH, Hamilton product), so
-    ``G = diag(I − ½[a×], I(, I))`` with ``a`` the applied correction δθ.
-    """
-    G = np.eye(n_state)
-    G[0:3, 0:3] -= 0.5 * skew(np.asarray(dtheta_rad, dtype=float))
-    return G
+    """G = diag(I − ½[δθ×], I(, I)) (n x n), the covariance reset Jacobian applied after
+    every update (`mekf_kernels.reset_jacobian`, derivation there)."""
+    return kernels.reset_jacobian(np.asarray(dtheta_rad, dtype=float), n_state)
 
 
 def attitude_error_vector(q_est_eci_body: np.ndarray, q_true_eci_body: np.ndarray) -> np.ndarray:

@@ -1,0 +1,246 @@
+"""Compiled (numba) kernels of the MEKF's propagation and measurement correction.
+
+The filter of `mag_mekf` (coarse and fine ADCS) propagates to every measurement: the fine
+ADCS five times a second to the star tracker's readings plus once at the cycle's end, each
+time an RK4 step of the gyrostat with the attitude-dependent torques at every stage, the
+error-dynamics matrix F, Van Loan's 2n x 2n block exponential and P = Φ P Φᵀ + Qd. In numpy
+on these small matrices that cost ~0.4 ms a call, nearly all of it per-call overhead; compiled
+it is a few tens of µs. The mathematics is the one `mag_mekf` documents (Markley & Crassidis
+2014 §6.2.4; Eq. 60 corrected, DESIGN §5; Van Loan 1978; Moler & Van Loan 2003, method 3);
+`mag_mekf`'s public functions are thin wrappers over these kernels.
+
+Optional inputs (position, field, residual dipole, the torque-bias and dipole-error states)
+are passed as arrays with flags or column indices (−1: absent), since a compiled function
+cannot take None the way the wrappers do. The quaternion helpers here are the compiled
+counterparts of `bench.astro.quaternion.q_mul` / `q_rotate` and `bench.astro.vector.cross3`
+(same formulas: numba cannot call the numpy versions); tests/test_mekf_kernels.py checks
+the kernels against the previous numpy implementation.
+
+Units are SI (rad, rad/s, N m, N m s, m, T, A m², s); quaternions scalar-first Hamilton,
+``q_eci_body`` maps body components to ECI.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bench.astro.constants import MU_EARTH_M3PS2
+
+_TINY = 1e-12  # as bench.astro.quaternion.q_normalize
+
+
+@njit(cache=True)
+def skew(v):
+    """Cross-product matrix: ``skew(a) @ b == np.cross(a, b)``."""
+    S = np.zeros((3, 3))
+    S[0, 1], S[0, 2] = -v[2], v[1]
+    S[1, 0], S[1, 2] = v[2], -v[0]
+    S[2, 0], S[2, 1] = -v[1], v[0]
+    return S
+
+
+@njit(cache=True)
+def _cross(a, b):
+    """a × b (`bench.astro.vector.cross3`)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def _conj(q):
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+@njit(cache=True)
+def _rotate(q, v):
+    """``q ⊗ v ⊗ q*`` as ``v + w t + u × t``, ``t = 2 u × v``
+    (`bench.astro.quaternion.q_rotate`)."""
+    w, ux, uy, uz = q[0], q[1], q[2], q[3]
+    vx, vy, vz = v[0], v[1], v[2]
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    return np.array([vx + w * tx + (uy * tz - uz * ty), vy + w * ty + (uz * tx - ux * tz),
+                     vz + w * tz + (ux * ty - uy * tx)])
+
+
+@njit(cache=True)
+def _normalize(q):
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if not (n > _TINY and math.isfinite(n)):
+        raise ValueError("cannot normalise a zero or non-finite quaternion")
+    return q / n
+
+
+@njit(cache=True)
+def environment_torque(q_eci_body, J, r_eci_m, b_eci_T, m_res_body_Am2, use_gravity,
+                       use_dipole):
+    """Gravity gradient ``3μ/r⁵ r_b × J r_b`` (paper Eq. 5; ``use_gravity``) plus the
+    residual-dipole torque ``m × b_b`` (``use_dipole``), body axes, N m."""
+    tau = np.zeros(3)
+    qc = _conj(q_eci_body)
+    if use_gravity:
+        r = _rotate(qc, r_eci_m)
+        tau += 3.0 * MU_EARTH_M3PS2 / (r @ r) ** 2.5 * _cross(r, J @ r)
+    if use_dipole:
+        tau += _cross(m_res_body_Am2, _rotate(qc, b_eci_T))
+    return tau
+
+
+@njit(cache=True)
+def _derivative(q, w, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole):
+    # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ (+ the attitude-dependent torques)
+    qdot = 0.5 * np.array([-q[1] * w[0] - q[2] * w[1] - q[3] * w[2],
+                           q[0] * w[0] + q[2] * w[2] - q[3] * w[1],
+                           q[0] * w[1] - q[1] * w[2] + q[3] * w[0],
+                           q[0] * w[2] + q[1] * w[1] - q[2] * w[0]])
+    if use_gravity or use_dipole:
+        tau = tau + environment_torque(q, J, r_eci, b_eci, m_res, use_gravity, use_dipole)
+    wdot = Jinv @ (tau - _cross(w, J @ w + h))
+    return qdot, wdot
+
+
+@njit(cache=True)
+def rk4_step(q, w, dt, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole):
+    """One RK4 step of ``q̇ = ½ q ⊗ [0, ω]``, ``J ω̇ = −ω × (J ω + h_w) + τ + τ_env(q)``
+    (torque, wheel momentum, position and field held); the quaternion renormalised."""
+    k1q, k1w = _derivative(q, w, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole)
+    k2q, k2w = _derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h, r_eci,
+                           b_eci, m_res, use_gravity, use_dipole)
+    k3q, k3w = _derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h, r_eci,
+                           b_eci, m_res, use_gravity, use_dipole)
+    k4q, k4w = _derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h, r_eci, b_eci, m_res,
+                           use_gravity, use_dipole)
+    q = q + dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+    w = w + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
+    return _normalize(q), w
+
+
+@njit(cache=True)
+def error_dynamics(w, J, h, Jinv, r_body_m, b_body_T, m_res_body_Am2, use_gravity, use_field,
+                   use_dipole, n_state, torque_col, dipole_col, torque_bias_scale):
+    """F (n x n) of ``ẋ = F x``, x = [δθ, δω(, δτ_b)(, δm)] (`mag_mekf.error_dynamics_matrix`):
+    ``δθ̇ = −[ω×] δθ + δω``; ``J δω̇ = ([(J ω + h_w)×] − [ω×] J) δω + (∂τ/∂δθ) δθ + s δτ_b
+    − [b×] δm`` with ``∂τ/∂δθ = 3μ/r⁵ ([r×] J − [(J r)×]) [r×]`` (gravity gradient) +
+    ``[m×][b×]`` (residual dipole, ``use_dipole``: field and dipole given). torque_col /
+    dipole_col: first column of the torque-bias / dipole-error states, −1 if absent (the
+    dipole-error block needs ``use_field``)."""
+    W = skew(w)
+    F = np.zeros((n_state, n_state))
+    F[0:3, 0:3] = -W
+    for i in range(3):
+        F[i, 3 + i] = 1.0
+    F[3:6, 3:6] = Jinv @ (skew(J @ w + h) - W @ J)
+    dtau = np.zeros((3, 3))
+    if use_gravity:
+        r = r_body_m
+        k = 3.0 * MU_EARTH_M3PS2 / (r @ r) ** 2.5
+        R = skew(r)
+        dtau += k * (R @ J - skew(J @ r)) @ R
+    if use_dipole:
+        dtau += skew(m_res_body_Am2) @ skew(b_body_T)
+    F[3:6, 0:3] = Jinv @ dtau
+    if torque_col >= 0:
+        F[3:6, torque_col:torque_col + 3] = Jinv * torque_bias_scale
+    if dipole_col >= 0 and use_field:  # τ = m × b: ∂τ/∂m = −[b×]
+        F[3:6, dipole_col:dipole_col + 3] = -Jinv @ skew(b_body_T)
+    return F
+
+
+@njit(cache=True)
+def expm_taylor(A, order=10):
+    """Matrix exponential by scaling and squaring a truncated Taylor series.
+
+    A is scaled by 2^-s so that its 1-norm is ≤ 1/2, the series is summed to ``order``
+    (truncation ≤ 0.5^11/11! ≈ 1e-11 relative), then squared s times (Moler & Van Loan
+    2003, "Nineteen dubious ways to compute the exponential of a matrix", method 3).
+    Accurate to ~1e-12 against scipy's ``expm`` for the filter's matrices (tested).
+    """
+    norm = np.max(np.sum(np.abs(A), axis=0))
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    X = A / (2.0 ** s)
+    E = np.eye(A.shape[0]) + X
+    term = X
+    for k in range(2, order + 1):
+        term = term @ X / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+@njit(cache=True)
+def discretize(F, Qc, dt_s):
+    """Φ = expm(F dt) and Qd = ∫₀^dt Φ(s) Qc Φ(s)ᵀ ds by Van Loan's method (F held constant):
+    with ``M = [[−F, Qc], [0, Fᵀ]] dt``, ``Φ = (e^M)₂₂ᵀ`` and ``Qd = Φ (e^M)₁₂``, symmetrised."""
+    n = F.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -F
+    M[:n, n:] = Qc
+    M[n:, n:] = F.T
+    E = expm_taylor(M * dt_s)
+    Phi = np.ascontiguousarray(E[n:, n:].T)
+    Qd = Phi @ np.ascontiguousarray(E[:n, n:])
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+@njit(cache=True)
+def propagate(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m, b_eci_T,
+              m_res_body_Am2, use_gravity, use_field, use_dipole, torque_col, dipole_col,
+              torque_bias_scale):
+    """The MEKF's prediction over dt_s (`mag_mekf.MagMekf.propagate`): on each of
+    ``ceil(dt/max_substep)`` equal sub-steps, RK4 of the estimate (`rk4_step`), F at the
+    sub-step's mean rate with the position and field rotated by the sub-step's initial
+    attitude (`error_dynamics`), Φ and Qd by Van Loan (`discretize`), ``P ← Φ P Φᵀ + Qd``.
+    ``tau`` already holds the torque bias times its scale. Returns (q, w, P symmetrised)."""
+    n = max(1, math.ceil(dt_s / max_substep_s - 1e-9))
+    step = dt_s / n
+    nx = P.shape[0]
+    r_body = np.zeros(3)
+    b_body = np.zeros(3)
+    for _ in range(n):
+        q_next, w_next = rk4_step(q, w, step, J, Jinv, tau, h, r_eci_m, b_eci_T,
+                                  m_res_body_Am2, use_gravity, use_dipole)
+        qc = _conj(q)
+        if use_gravity:
+            r_body = _rotate(qc, r_eci_m)
+        if use_field:
+            b_body = _rotate(qc, b_eci_T)
+        F = error_dynamics(0.5 * (w + w_next), J, h, Jinv, r_body, b_body, m_res_body_Am2,
+                           use_gravity, use_field, use_dipole, nx, torque_col, dipole_col,
+                           torque_bias_scale)
+        Phi, Qd = discretize(F, Qc, step)
+        P = Phi @ P @ np.ascontiguousarray(Phi.T) + Qd
+        q, w = q_next, w_next
+    return q, w, 0.5 * (P + P.T)
+
+
+@njit(cache=True)
+def reset_jacobian(dtheta_rad, n_state):
+    """G (n x n) mapping the post-update error onto the reset estimate's error.
+
+    After ``q̂⁺ = q̂ ⊗ δq(a)`` the true error is ``log(δq(a)⁻¹ ⊗ δq(b))``
+    ``= (b − a) − ½ a × b + O(3) = (I − ½[a×])(b − a) + O(3)`` (BCH, Hamilton product), so
+    ``G = diag(I − ½[a×], I(, I))`` with ``a`` the applied correction δθ.
+    """
+    G = np.eye(n_state)
+    G[0:3, 0:3] -= 0.5 * skew(dtheta_rad)
+    return G
+
+
+@njit(cache=True)
+def correct(P, nu, H, S, R, gate_nis):
+    """Kalman correction (`mag_mekf.MagMekf._correct`): ``nis = νᵀ S⁻¹ ν``; if nis ≤ gate,
+    ``K = P Hᵀ S⁻¹`` (Eq. 53; S symmetric), ``dx = K ν``, the Joseph form
+    ``P = (I − KH) P (I − KH)ᵀ + K R Kᵀ``, then the reset ``P ← G P Gᵀ`` (`reset_jacobian`)
+    and symmetrised. Returns (nis, applied, dx, P); not applied: dx zero, P unchanged."""
+    nx = P.shape[0]
+    nis = nu @ np.linalg.solve(S, nu)
+    if nis > gate_nis:
+        return nis, False, np.zeros(nx), P
+    K = np.ascontiguousarray(np.linalg.solve(S, H @ P).T)
+    dx = K @ nu
+    IKH = np.eye(nx) - K @ H
+    P = IKH @ P @ np.ascontiguousarray(IKH.T) + K @ R @ np.ascontiguousarray(K.T)
+    G = reset_jacobian(dx[0:3], nx)
+    P = G @ P @ np.ascontiguousarray(G.T)
+    return nis, True, dx, 0.5 * (P + P.T)

@@ -1,0 +1,288 @@
+"""The compiled MEKF kernels (bench/fsw/estimation/mekf_kernels.py) equal the numpy
+implementation they replaced, to ~1e-12, on random states.
+
+Reference: the numpy propagation, error dynamics, Van Loan discretisation and Kalman
+correction of bench/fsw/estimation/mag_mekf.py as of commit 95b8806, kept verbatim below
+(only as this test's reference: the package has the compiled version alone). Their own
+correctness (finite differences, scipy's expm, closed forms) is tests/test_mag_mekf.py's.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from bench.astro.constants import MU_EARTH_M3PS2
+from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate
+from bench.astro.vector import cross3
+from bench.fsw.estimation import mekf_kernels as k
+from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
+
+# --- the numpy reference (mag_mekf.py at 95b8806) ------------------------------------------
+
+def ref_skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def ref_error_dynamics_matrix(w_body_radps, inertia_kgm2, h_wheels_body_Nms=None,
+                              inertia_inv=None, *, r_body_m=None, b_body_T=None,
+                              m_res_body_Am2=None, n_state=6, torque_slice=None,
+                              dipole_slice=None, torque_bias_scale=1.0):
+    w = np.asarray(w_body_radps, dtype=float)
+    J = np.asarray(inertia_kgm2, dtype=float)
+    h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
+    Jinv = np.linalg.inv(J) if inertia_inv is None else inertia_inv
+    W = ref_skew(w)
+    F = np.zeros((n_state, n_state))
+    F[0:3, 0:3] = -W
+    F[0:3, 3:6] = np.eye(3)
+    F[3:6, 3:6] = Jinv @ (ref_skew(J @ w + h) - W @ J)
+    dtau = np.zeros((3, 3))
+    if r_body_m is not None:
+        r = np.asarray(r_body_m, dtype=float)
+        kk = 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5
+        R = ref_skew(r)
+        dtau += kk * (R @ J - ref_skew(J @ r)) @ R
+    if b_body_T is not None and m_res_body_Am2 is not None:
+        dtau += ref_skew(np.asarray(m_res_body_Am2, dtype=float)) @ ref_skew(
+            np.asarray(b_body_T, float))
+    F[3:6, 0:3] = Jinv @ dtau
+    if torque_slice is not None:
+        F[3:6, torque_slice] = Jinv * torque_bias_scale
+    if dipole_slice is not None and b_body_T is not None:
+        F[3:6, dipole_slice] = -Jinv @ ref_skew(np.asarray(b_body_T, dtype=float))
+    return F
+
+
+def ref_environment_torque(q_eci_body, inertia_kgm2, r_eci_m, b_eci_T, m_res_body_Am2):
+    tau = np.zeros(3)
+    qc = q_conj(q_eci_body)
+    if r_eci_m is not None:
+        r = q_rotate(qc, r_eci_m)
+        tau += 3.0 * MU_EARTH_M3PS2 / float(r @ r) ** 2.5 * cross3(r, inertia_kgm2 @ r)
+    if b_eci_T is not None and m_res_body_Am2 is not None:
+        tau += cross3(m_res_body_Am2, q_rotate(qc, b_eci_T))
+    return tau
+
+
+def ref_expm_taylor(A, order=10):
+    norm = float(np.max(np.sum(np.abs(A), axis=0)))
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    X = A / (2.0 ** s)
+    E = np.eye(A.shape[0]) + X
+    term = X
+    for kk in range(2, order + 1):
+        term = term @ X / kk
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def ref_discretize(F, Qc, dt_s):
+    n = F.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -F
+    M[:n, n:] = Qc
+    M[n:, n:] = F.T
+    E = ref_expm_taylor(M * dt_s)
+    Phi = E[n:, n:].T
+    Qd = Phi @ E[:n, n:]
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+def ref_derivative(q, w, J, Jinv, tau, h, env):
+    qdot = 0.5 * q_mul(q, np.array([0.0, w[0], w[1], w[2]]))
+    if env is not None:
+        tau = tau + ref_environment_torque(q, J, *env)
+    wdot = Jinv @ (tau - cross3(w, J @ w + h))
+    return qdot, wdot
+
+
+def ref_rk4_step(q, w, dt, J, Jinv, tau, h, env=None):
+    k1q, k1w = ref_derivative(q, w, J, Jinv, tau, h, env)
+    k2q, k2w = ref_derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h, env)
+    k3q, k3w = ref_derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h, env)
+    k4q, k4w = ref_derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h, env)
+    q = q + dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+    w = w + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
+    return q_normalize(q), w
+
+
+def ref_env(r_eci_m, b_eci_T, m_res_body_Am2):
+    if r_eci_m is None and (b_eci_T is None or m_res_body_Am2 is None):
+        return None
+    return r_eci_m, b_eci_T, m_res_body_Am2
+
+
+def ref_propagate(f: MagMekf, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m, b_eci_T,
+                  torque_bias_scale):
+    """MagMekf.propagate's body at 95b8806 on f's state; returns (q, w, P)."""
+    s, c = f.state, f.config
+    dt = float(t_s) - s.t_s
+    tau, h = np.asarray(torque_body_Nm, float), np.asarray(h_wheels_body_Nms, float)
+    n = max(1, math.ceil(dt / c.max_substep_s - 1e-9))
+    step = dt / n
+    q, w, P = s.q_eci_body, s.w_body_radps, s.P
+    ts_, ds_ = c.torque_slice, c.dipole_slice
+    m_res = f._m_res
+    if ds_ is not None:
+        m_res = (np.zeros(3) if m_res is None else m_res) + s.dipole_error_Am2
+    env = ref_env(r_eci_m, b_eci_T, m_res)
+    if ts_ is not None:
+        tau = tau + torque_bias_scale * s.torque_bias_Nm
+    for _ in range(n):
+        q_next, w_next = ref_rk4_step(q, w, step, f._J, f._Jinv, tau, h, env)
+        qc = q_conj(q)
+        F = ref_error_dynamics_matrix(
+            0.5 * (w + w_next), f._J, h, f._Jinv,
+            r_body_m=None if r_eci_m is None else q_rotate(qc, r_eci_m),
+            b_body_T=None if b_eci_T is None else q_rotate(qc, b_eci_T),
+            m_res_body_Am2=m_res, n_state=c.n_state, torque_slice=ts_, dipole_slice=ds_,
+            torque_bias_scale=torque_bias_scale)
+        Phi, Qd = ref_discretize(F, f._Qc, step)
+        P = Phi @ P @ Phi.T + Qd
+        q, w = q_next, w_next
+    return q, w, 0.5 * (P + P.T)
+
+
+def ref_correct(P, nu, H, S, R, gate):
+    """MagMekf._correct's linear algebra at 95b8806: (nis, dx or None, P)."""
+    nx = P.shape[0]
+    nis = float(nu @ np.linalg.solve(S, nu))
+    if nis > gate:
+        return nis, None, P
+    K = np.linalg.solve(S, H @ P).T
+    dx = K @ nu
+    IKH = np.eye(nx) - K @ H
+    P = IKH @ P @ IKH.T + K @ R @ K.T
+    G = np.eye(nx)
+    G[0:3, 0:3] -= 0.5 * ref_skew(dx[0:3])
+    P = G @ P @ G.T
+    return nis, dx, 0.5 * (P + P.T)
+
+
+# --- random states ---------------------------------------------------------------------------
+
+J_FULL = np.array([[3.78, 0.02, -0.01], [0.02, 3.80, 0.03], [-0.01, 0.03, 1.21]])
+FINE = MagMekfConfig(rate_noise_radps2_rtHz=1.3e-6, initial_attitude_sigma_rad=0.02,
+                     initial_rate_sigma_radps=0.009, residual_dipole_Am2=(0.5, 0.5, 0.5),
+                     torque_bias_sigma_Nm=1e-5, dipole_error_sigma_Am2=0.3)  # as FineAdcs
+CONFIGS = {"fine": FINE, "coarse": MagMekfConfig(),
+           "mag_bias": MagMekfConfig(mag_bias_sigma_T=1e-7, dipole_error_sigma_Am2=0.2)}
+
+
+def rel_err(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+def random_spd(rng, n, scale):
+    A = rng.normal(size=(n, n)) * scale
+    return A @ A.T + np.diag(np.full(n, 1e-3 * scale**2))
+
+
+def random_filter(rng, config) -> MagMekf:
+    f = MagMekf(config, J_FULL)
+    n = config.n_state
+    sig = np.sqrt(np.diag(f.initial_covariance()))
+    C = rng.normal(size=(n, n)) * 0.3
+    P = (C @ C.T + np.eye(n)) * np.outer(sig, sig)
+    f.initialize(q_normalize(rng.normal(size=4)), rng.normal(scale=0.02, size=3), 10.0, P=P)
+    f.state.torque_bias_Nm = rng.normal(scale=1e-5, size=3)
+    f.state.dipole_error_Am2 = rng.normal(scale=0.2, size=3)
+    return f
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+@pytest.mark.parametrize("seed", range(4))
+def test_propagate_equals_the_numpy_implementation(name, seed):
+    """MagMekf.propagate (compiled) against the numpy body it replaced: 0.2 s (one
+    tracker interval) and 2.7 s (three sub-steps), with and without position and field."""
+    rng = np.random.default_rng(seed)
+    for dt, with_env in ((0.2, True), (2.7, True), (0.2, False)):
+        f = random_filter(rng, CONFIGS[name])
+        tau, h = rng.normal(scale=1e-4, size=3), rng.normal(scale=0.05, size=3)
+        r = 6.9e6 * q_normalize(rng.normal(size=3)) if with_env else None
+        b = 4e-5 * q_normalize(rng.normal(size=3)) if with_env else None
+        scale = 1.0 + 0.2 * rng.normal()
+        q_ref, w_ref, P_ref = ref_propagate(f, 10.0 + dt, tau, h, r, b, scale)
+        s = f.propagate(10.0 + dt, tau, h, r_eci_m=r, b_eci_T=b, torque_bias_scale=scale)
+        assert rel_err(s.q_eci_body, q_ref) < 1e-13
+        assert rel_err(s.w_body_radps, w_ref) < 1e-12
+        assert rel_err(s.P, P_ref) < 1e-12
+        assert s.t_s == 10.0 + dt
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pieces_equal_the_numpy_implementation(seed):
+    """F, the environment torque, the Van Loan pair and one RK4 step on random inputs."""
+    rng = np.random.default_rng(100 + seed)
+    Jinv = np.linalg.inv(J_FULL)
+    w, h = rng.normal(scale=0.05, size=3), rng.normal(scale=0.05, size=3)
+    r, b = 6.9e6 * q_normalize(rng.normal(size=3)), 4e-5 * q_normalize(rng.normal(size=3))
+    m = rng.normal(size=3)
+    q = q_normalize(rng.normal(size=4))
+    zero = np.zeros(3)
+    for use_r, use_b, use_m in ((True, True, True), (False, True, False), (False, False, False)):
+        F = k.error_dynamics(w, J_FULL, h, Jinv, r if use_r else zero, b if use_b else zero,
+                             m if use_m else zero, use_r, use_b, use_b and use_m, 12, 6, 9, 1.3)
+        F_ref = ref_error_dynamics_matrix(
+            w, J_FULL, h, Jinv, r_body_m=r if use_r else None, b_body_T=b if use_b else None,
+            m_res_body_Am2=m if use_m else None, n_state=12, torque_slice=slice(6, 9),
+            dipole_slice=slice(9, 12), torque_bias_scale=1.3)
+        assert rel_err(F, F_ref) < 1e-14
+        tau = k.environment_torque(q, J_FULL, r, b, m, use_r, use_b and use_m)
+        tau_ref = ref_environment_torque(q, J_FULL, r if use_r else None,
+                                         b if use_b else None, m if use_m else None)
+        assert np.max(np.abs(tau - tau_ref)) < 1e-14 * max(1e-6, np.max(np.abs(tau_ref)))
+        env = ref_env(r if use_r else None, b if use_b else None, m if use_m else None)
+        q1, w1 = k.rk4_step(q, w, 0.2, J_FULL, Jinv, tau, h, r, b, m, use_r, use_b and use_m)
+        q1_ref, w1_ref = ref_rk4_step(q, w, 0.2, J_FULL, Jinv, tau, h, env)
+        assert rel_err(q1, q1_ref) < 1e-14 and rel_err(w1, w1_ref) < 1e-14
+        Qc = np.diag(rng.uniform(1e-16, 1e-10, 12))
+        for dt in (0.2, 1.0, 10.0):
+            Phi, Qd = k.discretize(F, Qc, dt)
+            Phi_ref, Qd_ref = ref_discretize(F_ref, Qc, dt)
+            assert rel_err(Phi, Phi_ref) < 1e-13 and rel_err(Qd, Qd_ref) < 1e-12
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_correct_equals_the_numpy_implementation(seed):
+    """The Kalman correction (gain, Joseph form, reset Jacobian) on random P, H, R, and the
+    gate."""
+    rng = np.random.default_rng(200 + seed)
+    n = (6, 9, 12)[seed % 3]
+    P = random_spd(rng, n, 1e-3)
+    H = np.zeros((3, n))
+    H[:, :3] = np.eye(3) if seed % 2 else k.skew(rng.normal(size=3))
+    R = random_spd(rng, 3, 1e-4)
+    S = H @ P @ H.T + R
+    nu = rng.normal(scale=1e-3, size=3)
+    nis, applied, dx, P1 = k.correct(P, nu, H, S, R, 1000.0)
+    nis_ref, dx_ref, P1_ref = ref_correct(P, nu, H, S, R, 1000.0)
+    assert applied and abs(nis - nis_ref) < 1e-12 * nis_ref
+    assert rel_err(dx, dx_ref) < 1e-12 and rel_err(P1, P1_ref) < 1e-12
+    nis, applied, dx, P1 = k.correct(P, nu, H, S, R, 0.5 * nis_ref)  # gated
+    assert not applied and abs(nis - nis_ref) < 1e-12 * nis_ref and np.array_equal(P1, P)
+
+
+def test_attitude_update_equals_the_numpy_implementation():
+    """MagMekf.update_attitude end to end: state after the compiled correction vs the
+    reference correction applied by hand."""
+    rng = np.random.default_rng(7)
+    f = random_filter(rng, FINE)
+    s = f.state
+    q0, w0, tb0, dm0, P0 = (s.q_eci_body.copy(), s.w_body_radps.copy(),
+                            s.torque_bias_Nm.copy(), s.dipole_error_Am2.copy(), s.P.copy())
+    q_meas = q_mul(q0, q_from_rotvec(rng.normal(scale=1e-3, size=3)))
+    R = np.diag([1e-8, 1e-8, 5e-8])
+    nu = f.update_attitude(10.0, q_meas, R)
+    H = np.zeros((3, 12))
+    H[:, :3] = np.eye(3)
+    _, dx, P_ref = ref_correct(P0, nu, H, P0[:3, :3] + R, R, 1000.0)
+    assert rel_err(s.q_eci_body, q_normalize(q_mul(q0, q_from_rotvec(dx[:3])))) < 1e-14
+    assert rel_err(s.w_body_radps, w0 + dx[3:6]) < 1e-12
+    assert rel_err(s.torque_bias_Nm, tb0 + dx[6:9]) < 1e-12
+    assert rel_err(s.dipole_error_Am2, dm0 + dx[9:12]) < 1e-12
+    assert rel_err(s.P, P_ref) < 1e-12
