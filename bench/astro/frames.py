@@ -26,8 +26,8 @@ w_ecef_eci_radps = np.array([0.0, 0.0, W_EARTH_ERA_RADPS])
 w_ecef_eci_radps.flags.writeable = False
 
 # The onboard GMST model's rotation rate (paper Eq. 43, corrected), same components.
-_W_GMST_ECEF_RADPS = np.array([0.0, 0.0, W_EARTH_RADPS])
-_W_GMST_ECEF_RADPS.flags.writeable = False
+w_ecef_eci_gmst_radps = np.array([0.0, 0.0, W_EARTH_RADPS])
+w_ecef_eci_gmst_radps.flags.writeable = False
 
 
 def R3(angle_rad: float) -> np.ndarray:
@@ -63,14 +63,19 @@ def R_ecef_eci_gmst(epoch: Epoch) -> np.ndarray:
     return R3(gmst_paper_rad(epoch))
 
 
-def _to_rotating(R, w, r_in, v_in):
+def to_rotating(R, w, r_in, v_in=None):
+    """Inertial -> rotating frame with the rotation ``R`` (rotating <- inertial) and the
+    rotating frame's rate ``w`` in its own components: ``r = R r_in`` and, with a velocity,
+    ``(r, R v_in − w × r)`` (transport theorem)."""
     r_out = R @ np.asarray(r_in, dtype=float)
     if v_in is None:
         return r_out
     return r_out, R @ np.asarray(v_in, dtype=float) - cross3(w, r_out)
 
 
-def _from_rotating(R, w, r_in, v_in):
+def from_rotating(R, w, r_in, v_in=None):
+    """Rotating -> inertial, the inverse of `to_rotating`: ``r = Rᵀ r_in`` and, with a
+    velocity, ``(r, Rᵀ (v_in + w × r_in))``."""
     r_in = np.asarray(r_in, dtype=float)
     r_out = R.T @ r_in
     if v_in is None:
@@ -93,24 +98,24 @@ def eci_to_ecef(epoch: Epoch, r_eci_m, v_eci_mps=None, xp_rad: float = 0.0, yp_r
     Earth-rotation-angle rate about the CIP (``w_ecef_eci_radps`` when xp = yp = 0). Checked
     against Vallado 4th ed. Example 3-14 (IAU-2006/2000 CIO reduction)."""
     R = R_ecef_eci(epoch, xp_rad, yp_rad)
-    return _to_rotating(R, _w_ecef_eci(epoch, xp_rad, yp_rad), r_eci_m, v_eci_mps)
+    return to_rotating(R, _w_ecef_eci(epoch, xp_rad, yp_rad), r_eci_m, v_eci_mps)
 
 
 def ecef_to_eci(epoch: Epoch, r_ecef_m, v_ecef_mps=None, xp_rad: float = 0.0, yp_rad: float = 0.0):
     """ITRS -> GCRF (truth model). Returns ``r_eci_m``, or ``(r_eci_m, v_eci_mps)`` when a
     velocity is given: ``v_eci = Rᵀ (v_ecef + ω × r_ecef)`` (inverse of ``eci_to_ecef``)."""
     R = R_ecef_eci(epoch, xp_rad, yp_rad)
-    return _from_rotating(R, _w_ecef_eci(epoch, xp_rad, yp_rad), r_ecef_m, v_ecef_mps)
+    return from_rotating(R, _w_ecef_eci(epoch, xp_rad, yp_rad), r_ecef_m, v_ecef_mps)
 
 
 def eci_to_ecef_gmst(epoch: Epoch, r_eci_m, v_eci_mps=None):
     """As ``eci_to_ecef`` with the ONBOARD model ``R_ecef_eci_gmst`` and the GMST rate."""
-    return _to_rotating(R_ecef_eci_gmst(epoch), _W_GMST_ECEF_RADPS, r_eci_m, v_eci_mps)
+    return to_rotating(R_ecef_eci_gmst(epoch), w_ecef_eci_gmst_radps, r_eci_m, v_eci_mps)
 
 
 def ecef_to_eci_gmst(epoch: Epoch, r_ecef_m, v_ecef_mps=None):
     """As ``ecef_to_eci`` with the ONBOARD model ``R_ecef_eci_gmst`` and the GMST rate."""
-    return _from_rotating(R_ecef_eci_gmst(epoch), _W_GMST_ECEF_RADPS, r_ecef_m, v_ecef_mps)
+    return from_rotating(R_ecef_eci_gmst(epoch), w_ecef_eci_gmst_radps, r_ecef_m, v_ecef_mps)
 
 
 def geodetic_to_ecef(lat_rad: float, lon_rad: float, h_m: float) -> np.ndarray:

@@ -11,9 +11,17 @@ acceleration process noise. A fix updates the full state (position and velocity)
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
-from bench.astro.frames import ecef_to_eci, ecef_to_eci_gmst, eci_to_ecef, eci_to_ecef_gmst
+from bench.astro.frames import (
+    R_ecef_eci,
+    R_ecef_eci_gmst,
+    from_rotating,
+    to_rotating,
+    w_ecef_eci_gmst_radps,
+    w_ecef_eci_radps,
+)
 from bench.astro.time import Epoch
 
 
@@ -30,7 +38,9 @@ class GpsNavConfig:
             raise ValueError(f"frame must be 'gmst' or 'iau2006', got {self.frame!r}")
 
 
+@njit(cache=True)
 def _accel(r: np.ndarray) -> np.ndarray:
+    """Two-body + J2 acceleration (Vallado Eq. 8-30), m/s²."""
     rn2 = r @ r
     rn = np.sqrt(rn2)
     z2 = r[2] * r[2] / rn2
@@ -38,6 +48,7 @@ def _accel(r: np.ndarray) -> np.ndarray:
     return -MU_EARTH_M3PS2 * r / rn**3 + k * r * np.array([1 - 5 * z2, 1 - 5 * z2, 3 - 5 * z2])
 
 
+@njit(cache=True)
 def _rk4(r, v, dt):
     k1r, k1v = v, _accel(r)
     k2r, k2v = v + 0.5 * dt * k1v, _accel(r + 0.5 * dt * k1r)
@@ -47,28 +58,50 @@ def _rk4(r, v, dt):
             v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
 
 
-def propagate_state(r, v, P, dt_s, config: GpsNavConfig):
-    """Propagate state and covariance by dt_s (either sign) in steps of <= max_step_s; with
-    P None the state only."""
-    n = max(1, int(np.ceil(abs(dt_s) / config.max_step_s)))
+@njit(cache=True)
+def _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2, with_covariance):
+    """RK4 of the state in n = ceil(|dt|/max_step) equal steps; with the covariance, at each
+    step ``P ← Φ P Φᵀ + Q``, ``Φ = I + F h + F² h²/2`` with F = [[0, I], [G, 0]] at the
+    step's start, G = μ/r³ (3 r̂ r̂ᵀ − I), and Q the white-acceleration noise
+    q [[|h|³/3 I, h²/2 I], [h²/2 I, |h| I]]."""
+    n = max(1, int(np.ceil(abs(dt_s) / max_step_s)))
     h = dt_s / n
-    q = config.accel_noise_mps2**2
-    if P is None:
+    q = accel_noise_mps2**2
+    if not with_covariance:
         for _ in range(n):
             r, v = _rk4(r, v, h)
-        return r, v, None
+        return r, v, P
+    I3 = np.eye(3)
+    a = abs(h)
+    Q = np.zeros((6, 6))
+    Q[:3, :3] = q * (a**3 / 3 * I3)
+    Q[:3, 3:] = Q[3:, :3] = q * (a**2 / 2 * I3)
+    Q[3:, 3:] = q * (a * I3)
     for _ in range(n):
         rn = np.linalg.norm(r)
         u = r / rn
-        G = MU_EARTH_M3PS2 / rn**3 * (3 * np.outer(u, u) - np.eye(3))
-        F = np.block([[np.zeros((3, 3)), np.eye(3)], [G, np.zeros((3, 3))]])
+        G = MU_EARTH_M3PS2 / rn**3 * (3 * np.outer(u, u) - I3)
+        F = np.zeros((6, 6))
+        F[:3, 3:] = I3
+        F[3:, :3] = G
         Phi = np.eye(6) + F * h + F @ F * (h * h / 2)
-        a = abs(h)
-        Q = q * np.block([[a**3 / 3 * np.eye(3), a**2 / 2 * np.eye(3)],
-                          [a**2 / 2 * np.eye(3), a * np.eye(3)]])
         r, v = _rk4(r, v, h)
-        P = Phi @ P @ Phi.T + Q
+        P = Phi @ P @ np.ascontiguousarray(Phi.T) + Q
     return r, v, P
+
+
+def propagate_state(r, v, P, dt_s, config: GpsNavConfig):
+    """Propagate state and covariance by dt_s (either sign) in steps of <= max_step_s; with
+    P None the state only (compiled: `_propagate`)."""
+    r, v = np.asarray(r, dtype=float), np.asarray(v, dtype=float)
+    if P is None:
+        return (*_propagate(r, v, _NO_COVARIANCE, float(dt_s), config.max_step_s,
+                            config.accel_noise_mps2, False)[:2], None)
+    return _propagate(r, v, np.asarray(P, dtype=float), float(dt_s), config.max_step_s,
+                      config.accel_noise_mps2, True)
+
+
+_NO_COVARIANCE = np.zeros((6, 6))  # stands for P = None in the compiled propagation
 
 
 class GpsNavigator:
@@ -82,23 +115,32 @@ class GpsNavigator:
         self.v_eci_mps = np.zeros(3)
         self.P = np.eye(6)
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # state_at since the fix
+        self._earth_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def initialised(self) -> bool:
         return self.t_s is not None
 
+    def _earth(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The onboard Earth model at t_s: (R_ecef_eci, Earth rate in ECEF), the paper's
+        GMST rotation (`frames.R_ecef_eci_gmst`) or IAU 2006/2000A (`frames.R_ecef_eci`,
+        ~150 µs). Kept for the last few instants: a cycle asks for the same whole seconds
+        several times (its fix, the fine filter's grid before and after the update)."""
+        hit = self._earth_cache.get(t_s)
+        if hit is None:
+            if len(self._earth_cache) > 4:
+                self._earth_cache.clear()
+            e = self.epoch.plus_seconds(t_s)
+            hit = self._earth_cache[t_s] = (R_ecef_eci_gmst(e), w_ecef_eci_gmst_radps) \
+                if self.config.frame == "gmst" else (R_ecef_eci(e), w_ecef_eci_radps)
+        return hit
+
     def _to_eci(self, t_s, r_ecef, v_ecef):
-        e = self.epoch.plus_seconds(t_s)
-        if self.config.frame == "gmst":
-            return ecef_to_eci_gmst(e, r_ecef, v_ecef)
-        return ecef_to_eci(e, r_ecef, v_ecef)
+        return from_rotating(*self._earth(t_s), r_ecef, v_ecef)
 
     def to_ecef(self, t_s, r_eci, v_eci):
         """The onboard ECI state at t_s in ECEF with the onboard Earth model."""
-        e = self.epoch.plus_seconds(t_s)
-        if self.config.frame == "gmst":
-            return eci_to_ecef_gmst(e, r_eci, v_eci)
-        return eci_to_ecef(e, r_eci, v_eci)
+        return to_rotating(*self._earth(t_s), r_eci, v_eci)
 
     def update(self, t_s: float, r_ecef_m, v_ecef_mps) -> None:
         """Fuse a fix time-tagged t_s (onboard seconds since the epoch)."""

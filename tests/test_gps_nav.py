@@ -1,0 +1,94 @@
+"""The onboard GPS navigator (bench/fsw/navigation/gps_nav.py): its compiled propagation equals
+the numpy implementation it replaced, and its Earth-model cache the frames functions.
+
+Reference: `propagate_state` of gps_nav.py as of commit 95b8806, kept verbatim below (only as
+this test's reference).
+"""
+
+import numpy as np
+import pytest
+
+from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
+from bench.astro.frames import ecef_to_eci, ecef_to_eci_gmst, eci_to_ecef, eci_to_ecef_gmst
+from bench.astro.time import Epoch
+from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator, propagate_state
+
+
+def ref_accel(r):
+    rn2 = r @ r
+    rn = np.sqrt(rn2)
+    z2 = r[2] * r[2] / rn2
+    k = -1.5 * J2_EARTH * MU_EARTH_M3PS2 * R_EARTH_M**2 / rn**5
+    return -MU_EARTH_M3PS2 * r / rn**3 + k * r * np.array([1 - 5 * z2, 1 - 5 * z2, 3 - 5 * z2])
+
+
+def ref_rk4(r, v, dt):
+    k1r, k1v = v, ref_accel(r)
+    k2r, k2v = v + 0.5 * dt * k1v, ref_accel(r + 0.5 * dt * k1r)
+    k3r, k3v = v + 0.5 * dt * k2v, ref_accel(r + 0.5 * dt * k2r)
+    k4r, k4v = v + dt * k3v, ref_accel(r + dt * k3r)
+    return (r + dt / 6 * (k1r + 2 * k2r + 2 * k3r + k4r),
+            v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+
+
+def ref_propagate_state(r, v, P, dt_s, config):
+    n = max(1, int(np.ceil(abs(dt_s) / config.max_step_s)))
+    h = dt_s / n
+    q = config.accel_noise_mps2**2
+    if P is None:
+        for _ in range(n):
+            r, v = ref_rk4(r, v, h)
+        return r, v, None
+    for _ in range(n):
+        rn = np.linalg.norm(r)
+        u = r / rn
+        G = MU_EARTH_M3PS2 / rn**3 * (3 * np.outer(u, u) - np.eye(3))
+        F = np.block([[np.zeros((3, 3)), np.eye(3)], [G, np.zeros((3, 3))]])
+        Phi = np.eye(6) + F * h + F @ F * (h * h / 2)
+        a = abs(h)
+        Q = q * np.block([[a**3 / 3 * np.eye(3), a**2 / 2 * np.eye(3)],
+                          [a**2 / 2 * np.eye(3), a * np.eye(3)]])
+        r, v = ref_rk4(r, v, h)
+        P = Phi @ P @ Phi.T + Q
+    return r, v, P
+
+
+def rel_err(a, b):
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_propagation_equals_the_numpy_implementation(seed):
+    """Random LEO states, 1 s (one step), 37 s (four steps) and −25 s, with and without P."""
+    rng = np.random.default_rng(seed)
+    config = GpsNavConfig()
+    for dt in (1.0, 37.0, -25.0):
+        u = rng.normal(size=3)
+        r = 6.9e6 * u / np.linalg.norm(u)
+        v = np.cross(r, rng.normal(size=3))
+        v *= 7600.0 / np.linalg.norm(v)
+        A = rng.normal(size=(6, 6))
+        P = A @ A.T + np.eye(6)
+        r1, v1, P1 = propagate_state(r, v, P, dt, config)
+        r_ref, v_ref, P_ref = ref_propagate_state(r, v, P, dt, config)
+        assert rel_err(r1, r_ref) < 1e-14 and rel_err(v1, v_ref) < 1e-13
+        assert rel_err(P1, P_ref) < 1e-12
+        r2, v2, none = propagate_state(r, v, None, dt, config)
+        assert none is None and np.array_equal(r2, r1) and np.array_equal(v2, v1)
+
+
+@pytest.mark.parametrize("frame", ["gmst", "iau2006"])
+def test_earth_model_cache_equals_the_frames_functions(frame):
+    """The navigator's cached onboard Earth model gives what `frames` gives at that instant,
+    bit for bit, whether or not the instant is cached."""
+    epoch = Epoch.from_iso("2026-03-20T12:00:00Z")
+    nav = GpsNavigator(GpsNavConfig(frame=frame), epoch)
+    to_ecef, to_eci = (eci_to_ecef_gmst, ecef_to_eci_gmst) if frame == "gmst" else \
+        (eci_to_ecef, ecef_to_eci)
+    r, v = np.array([6.9e6, -1.2e5, 3.0e5]), np.array([10.0, 4500.0, 6000.0])
+    for t in (0.0, 1.0, 0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 1.0):
+        e = epoch.plus_seconds(t)
+        for got, want in zip(nav.to_ecef(t, r, v), to_ecef(e, r, v), strict=True):
+            assert np.array_equal(got, want)
+        for got, want in zip(nav._to_eci(t, r, v), to_eci(e, r, v), strict=True):
+            assert np.array_equal(got, want)
