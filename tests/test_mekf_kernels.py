@@ -13,7 +13,14 @@ import numpy as np
 import pytest
 
 from bench.astro.constants import MU_EARTH_M3PS2
-from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate
+from bench.astro.quaternion import (
+    q_conj,
+    q_from_rotvec,
+    q_mul,
+    q_normalize,
+    q_rotate,
+    q_to_rotvec,
+)
 from bench.astro.vector import cross3
 from bench.fsw.estimation import mekf_kernels as k
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
@@ -286,3 +293,32 @@ def test_attitude_update_equals_the_numpy_implementation():
     assert rel_err(s.torque_bias_Nm, tb0 + dx[6:9]) < 1e-12
     assert rel_err(s.dipole_error_Am2, dm0 + dx[9:12]) < 1e-12
     assert rel_err(s.P, P_ref) < 1e-12
+
+
+def test_quaternion_helpers_equal_bench_astro():
+    """The kernels' compiled quaternion helpers against `bench.astro.quaternion`, including
+    the small-angle branches and a negative scalar part."""
+    rng = np.random.default_rng(9)
+    for scale in (1.0, 1e-3, 1e-10):
+        for _ in range(20):
+            a, b = q_normalize(rng.normal(size=4)), q_normalize(rng.normal(size=4))
+            v = rng.normal(size=3) * scale
+            assert np.array_equal(k._mul(a, b), q_mul(a, b))
+            assert np.array_equal(k._rotate(a, v), q_rotate(a, v))
+            assert np.array_equal(k._cross(v, b[1:]), cross3(v, b[1:]))
+            assert np.array_equal(k._from_rotvec(v), q_from_rotvec(v))
+            q_small = q_from_rotvec(v) * (1.0 if rng.random() < 0.5 else -1.0)
+            assert np.array_equal(k._to_rotvec(q_small), q_to_rotvec(q_small))
+            assert np.array_equal(k._to_rotvec(a), q_to_rotvec(a))
+
+
+def test_gated_attitude_update_leaves_the_state():
+    """An outlier beyond the gate: counted, state unchanged, innovation recorded."""
+    rng = np.random.default_rng(8)
+    f = random_filter(rng, FINE)
+    s = f.state
+    q0, P0 = s.q_eci_body.copy(), s.P.copy()
+    q_meas = q_mul(q0, q_from_rotvec(np.array([1.5, 0.0, 0.0])))  # 86 deg off
+    nu = f.update_attitude(10.0, q_meas, np.diag([1e-8, 1e-8, 5e-8]))
+    assert s.n_rejected == 1 and np.array_equal(s.q_eci_body, q0) and np.array_equal(s.P, P0)
+    assert np.allclose(nu, [1.5, 0.0, 0.0], rtol=1e-12) and s.nis > FINE.gate_nis

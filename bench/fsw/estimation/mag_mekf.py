@@ -565,11 +565,17 @@ class MagMekf:
         if abs(float(t_s) - s.t_s) > 1e-6:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
-        nu = q_to_rotvec(q_mul(q_conj(s.q_eci_body), np.asarray(q_meas_eci_body, float)))
-        H = np.zeros((3, self.config.n_state))
-        H[:, 0:3] = np.eye(3)
-        R = np.asarray(R_body_rad2, dtype=float)
-        return self._correct(nu, H, s.P[0:3, 0:3] + R, R)
+        nu, nis, applied, dx, q, w, P = kernels.attitude_update(
+            s.q_eci_body, s.w_body_radps, s.P, np.asarray(q_meas_eci_body, dtype=float),
+            np.asarray(R_body_rad2, dtype=float), self.config.gate_nis)
+        s.innovation, s.nis = nu, nis
+        if applied:
+            s.q_eci_body, s.w_body_radps, s.P = q, w, P
+            self._reset_extra_states(dx)
+        else:  # an outlier: not applied
+            s.n_rejected += 1
+        self._guard(nis)
+        return nu.copy()
 
     def _correct(self, nu: np.ndarray, H: np.ndarray, S: np.ndarray, R: np.ndarray
                  ) -> np.ndarray:
@@ -584,15 +590,21 @@ class MagMekf:
             return nu.copy()
         s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dx[0:3])))
         s.w_body_radps = s.w_body_radps + dx[3:6]
+        s.P = P
+        self._reset_extra_states(dx)
+        self._guard(nis)
+        return nu.copy()
+
+    def _reset_extra_states(self, dx: np.ndarray) -> None:
+        """The torque-bias, dipole-error and magnetometer-bias states take their share of
+        the correction."""
+        s, c = self.state, self.config
         if c.torque_slice is not None:
             s.torque_bias_Nm = s.torque_bias_Nm + dx[c.torque_slice]
         if c.dipole_slice is not None:
             s.dipole_error_Am2 = s.dipole_error_Am2 + dx[c.dipole_slice]
         if c.mag_bias_slice is not None:
             s.mag_bias_T = s.mag_bias_T + dx[c.mag_bias_slice]
-        s.P = P
-        self._guard(nis)
-        return nu.copy()
 
     def _guard(self, nis: float) -> None:
         """Divergence guard: P back to P0 when the recent NIS (gated updates included) says

@@ -12,9 +12,10 @@ it is a few tens of µs. The mathematics is the one `mag_mekf` documents (Markle
 Optional inputs (position, field, residual dipole, the torque-bias and dipole-error states)
 are passed as arrays with flags or column indices (−1: absent), since a compiled function
 cannot take None the way the wrappers do. The quaternion helpers here are the compiled
-counterparts of `bench.astro.quaternion.q_mul` / `q_rotate` and `bench.astro.vector.cross3`
-(same formulas: numba cannot call the numpy versions); tests/test_mekf_kernels.py checks
-the kernels against the previous numpy implementation.
+counterparts of `bench.astro.quaternion` (`q_mul`, `q_rotate`, `q_to_rotvec`,
+`q_from_rotvec`) and `bench.astro.vector.cross3` (same formulas: numba cannot call the numpy
+versions); tests/test_mekf_kernels.py checks them and the kernels against the previous numpy
+implementation.
 
 Units are SI (rad, rad/s, N m, N m s, m, T, A m², s); quaternions scalar-first Hamilton,
 ``q_eci_body`` maps body components to ECI.
@@ -64,6 +65,43 @@ def _rotate(q, v):
 
 
 @njit(cache=True)
+def _mul(a, b):
+    """Hamilton product ``a ⊗ b`` (`bench.astro.quaternion.q_mul`)."""
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+@njit(cache=True)
+def _to_rotvec(q):
+    """Rotation vector, θ in [0, π] (`bench.astro.quaternion.q_to_rotvec`)."""
+    if q[0] < 0.0:
+        q = -q
+    u = q[1:4]
+    s = math.sqrt(u @ u)
+    if s < 1e-8:
+        return (2.0 / q[0]) * u
+    return (2.0 * math.atan2(s, q[0]) / s) * u
+
+
+@njit(cache=True)
+def _from_rotvec(v):
+    """``[cos(θ/2), sin(θ/2) n̂]`` (`bench.astro.quaternion.q_from_rotvec`)."""
+    th = math.sqrt(v @ v)
+    if th < 1e-8:
+        k = 0.5 - th * th / 48.0
+    else:
+        k = math.sin(0.5 * th) / th
+    out = np.empty(4)
+    out[0] = math.cos(0.5 * th)
+    out[1:] = k * v
+    return out
+
+
+@njit(cache=True)
 def _normalize(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if not (n > _TINY and math.isfinite(n)):
@@ -89,10 +127,7 @@ def environment_torque(q_eci_body, J, r_eci_m, b_eci_T, m_res_body_Am2, use_grav
 @njit(cache=True)
 def _derivative(q, w, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole):
     # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ (+ the attitude-dependent torques)
-    qdot = 0.5 * np.array([-q[1] * w[0] - q[2] * w[1] - q[3] * w[2],
-                           q[0] * w[0] + q[2] * w[2] - q[3] * w[1],
-                           q[0] * w[1] - q[1] * w[2] + q[3] * w[0],
-                           q[0] * w[2] + q[1] * w[1] - q[2] * w[0]])
+    qdot = 0.5 * _mul(q, np.array([0.0, w[0], w[1], w[2]]))
     if use_gravity or use_dipole:
         tau = tau + environment_torque(q, J, r_eci, b_eci, m_res, use_gravity, use_dipole)
     wdot = Jinv @ (tau - _cross(w, J @ w + h))
@@ -244,3 +279,22 @@ def correct(P, nu, H, S, R, gate_nis):
     G = reset_jacobian(dx[0:3], nx)
     P = G @ P @ np.ascontiguousarray(G.T)
     return nis, True, dx, 0.5 * (P + P.T)
+
+
+@njit(cache=True)
+def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, gate_nis):
+    """A measured attitude (`mag_mekf.MagMekf.update_attitude`): innovation
+    ``ν = log(q̂⁻¹ ⊗ q_meas)`` (body, rad), H = [I 0], ``S = P_θθ + R``, then `correct`;
+    if applied, the reset ``q̂ ← normalize(q̂ ⊗ δq(δθ))``, ``ω̂ ← ω̂ + δω``. Returns
+    (ν, nis, applied, dx, q, w, P); not applied: the state unchanged."""
+    nx = P.shape[0]
+    nu = _to_rotvec(_mul(_conj(q_eci_body), q_meas_eci_body))
+    H = np.zeros((3, nx))
+    for i in range(3):
+        H[i, i] = 1.0
+    S = P[0:3, 0:3] + R_body_rad2
+    nis, applied, dx, P = correct(P, nu, H, S, R_body_rad2, gate_nis)
+    if not applied:
+        return nu, nis, False, dx, q_eci_body, w_body_radps, P
+    q = _normalize(_mul(q_eci_body, _from_rotvec(dx[0:3])))
+    return nu, nis, True, dx, q, w_body_radps + dx[3:6], P
