@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
+from numba import njit
 
 from bench.hardware.common import RPM_RADPS, require, vec
 
@@ -79,6 +80,54 @@ class ReactionWheelConfig:
         return self.spin_inertia_kgm2 * self.max_speed_radps
 
 
+# Compiled scalar laws: hinge_torque_Nm runs at every physics step, where numpy's (and
+# Python's) per-call overhead on 3 wheels would dominate (DESIGN §7). The parameter vector:
+P_TAU_MAX, P_SPEED_MAX, P_TAPER, P_VISCOUS, P_COULOMB, P_EPS = range(6)
+
+
+@njit(cache=True)
+def _motor(cmd, w, off, p):
+    """The motor torque of one wheel: the command limited to ±τ_max, then, if it would raise
+    |ω|, to τ_max clip((ω_max − |ω|)/taper, 0, 1) (a step at ω_max with no taper); 0 off."""
+    if off:
+        return 0.0
+    tau_max = p[P_TAU_MAX]
+    tau = min(max(cmd, -tau_max), tau_max)
+    if tau * w > 0.0:  # raising |ω|: the speed limiter
+        margin = p[P_SPEED_MAX] - abs(w)
+        if p[P_TAPER] > 0.0:
+            allowed = tau_max * min(max(margin / p[P_TAPER], 0.0), 1.0)
+        else:
+            allowed = tau_max if margin > 0.0 else 0.0
+        tau = min(max(tau, -allowed), allowed)
+    return tau
+
+
+@njit(cache=True)
+def _friction(w, p):
+    """Friction of one wheel, ``b ω + c clip(ω/ε, −1, 1)`` (sign(ω) with ε = 0)."""
+    eps = p[P_EPS]
+    if eps > 0.0:
+        s = min(max(w / eps, -1.0), 1.0)
+    else:
+        s = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
+    return p[P_VISCOUS] * w + p[P_COULOMB] * s
+
+
+@njit(cache=True)
+def _torques(cmd, w, off, stuck, p, which):
+    """Per wheel: 0 motor, 1 friction, 2 hinge (motor − friction, 0 when stuck)."""
+    out = np.empty(w.shape[0])
+    for i in range(w.shape[0]):
+        if which == 0:
+            out[i] = _motor(cmd[i], w[i], off[i], p)
+        elif which == 1:
+            out[i] = _friction(w[i], p)
+        else:
+            out[i] = 0.0 if stuck[i] else _motor(cmd[i], w[i], off[i], p) - _friction(w[i], p)
+    return out
+
+
 class ReactionWheels:
     """The wheel set: ``ReactionWheels(config, n_wheels=3)``; ``command(τ)``, then per physics
     step ``hinge_torque_Nm(ω)`` with the wheels' present speeds.
@@ -90,13 +139,16 @@ class ReactionWheels:
     """
 
     def __init__(self, config: ReactionWheelConfig, n_wheels: int = 3):
-        self.config = config
+        self.config = c = config
         self.n = int(n_wheels)
-        self._cmd = [0.0] * self.n
+        self._cmd = np.zeros(self.n)
+        self._commanded = False
         self._stuck = np.zeros(self.n, dtype=bool)
         self._unpowered = np.zeros(self.n, dtype=bool)
-        self._off = [False] * self.n  # stuck or unpowered, as Python bools for the fast path
-        self._stuck_list = [False] * self.n
+        self._off = np.zeros(self.n, dtype=bool)  # stuck or unpowered
+        self._any_stuck = False
+        self._p = np.array([c.max_torque_Nm, c.max_speed_radps, c.speed_taper_radps,
+                            c.viscous_Nms_per_rad, c.coulomb_Nm, c.coulomb_smoothing_radps])
 
     @property
     def stuck(self) -> np.ndarray:
@@ -109,69 +161,51 @@ class ReactionWheels:
 
     @property
     def command_Nm(self) -> np.ndarray:
-        return np.array(self._cmd)
+        return self._cmd.copy()
+
+    @property
+    def commanded(self) -> bool:
+        """Some wheel has a non-zero torque command."""
+        return self._commanded
+
+    @property
+    def any_stuck(self) -> bool:
+        return self._any_stuck
 
     def command(self, tau_cmd_Nm: np.ndarray) -> None:
         """The flight software's torque command per wheel (on the rotor), held (ZOH)."""
-        self._cmd = [float(x) for x in vec(tau_cmd_Nm, self.n, "wheel torque command")]
+        self._cmd = vec(tau_cmd_Nm, self.n, "wheel torque command")
+        self._commanded = bool(self._cmd.any())
 
-    def _speeds(self, speed_radps) -> list[float]:
-        w = [float(x) for x in speed_radps]
-        if len(w) != self.n:
-            raise ValueError(f"need {self.n} wheel speeds, got {len(w)}")
+    def _speeds(self, speed_radps) -> np.ndarray:
+        w = np.asarray(speed_radps, dtype=float)
+        if w.shape != (self.n,):
+            raise ValueError(f"need {self.n} wheel speeds, got {w.size}")
         return w
-
-    # Scalar arithmetic below: hinge_torque_Nm runs at every physics step, where numpy's
-    # per-call overhead on 3-vectors would dominate (DESIGN §7).
-
-    def _motor(self, i: int, w: float) -> float:
-        c = self.config
-        if self._off[i]:
-            return 0.0
-        tau = min(max(self._cmd[i], -c.max_torque_Nm), c.max_torque_Nm)
-        if tau * w > 0.0:  # raising |ω|: the speed limiter
-            margin = c.max_speed_radps - abs(w)
-            if c.speed_taper_radps > 0.0:
-                allowed = c.max_torque_Nm * min(max(margin / c.speed_taper_radps, 0.0), 1.0)
-            else:
-                allowed = c.max_torque_Nm if margin > 0.0 else 0.0
-            tau = min(max(tau, -allowed), allowed)
-        return tau
-
-    def _friction(self, w: float) -> float:
-        c = self.config
-        eps = c.coulomb_smoothing_radps
-        if eps > 0.0:
-            s = min(max(w / eps, -1.0), 1.0)
-        else:
-            s = (w > 0.0) - (w < 0.0)
-        return c.viscous_Nms_per_rad * w + c.coulomb_Nm * s
 
     def motor_torque_Nm(self, speed_radps: np.ndarray) -> np.ndarray:
         """The motor torque: the command limited by the torque and speed limits, zero for an
-        unpowered or stuck wheel."""
-        return np.array([self._motor(i, w) for i, w in enumerate(self._speeds(speed_radps))])
+        unpowered or stuck wheel (`_motor`)."""
+        return _torques(self._cmd, self._speeds(speed_radps), self._off, self._stuck, self._p, 0)
 
     def friction_torque_Nm(self, speed_radps: np.ndarray) -> np.ndarray:
         """Friction torque on the rotor, in the direction of ω (it is subtracted):
-        ``b ω + c clip(ω/ε, −1, 1)``."""
-        return np.array([self._friction(w) for w in self._speeds(speed_radps)])
+        ``b ω + c clip(ω/ε, −1, 1)`` (`_friction`)."""
+        return _torques(self._cmd, self._speeds(speed_radps), self._off, self._stuck, self._p, 1)
 
     def hinge_torque_Nm(self, speed_radps: np.ndarray) -> np.ndarray:
         """What the plant applies at each wheel hinge: motor torque − friction (0 when
         stuck: the loop locks that hinge)."""
-        stuck = self._stuck_list
-        return np.array([0.0 if stuck[i] else self._motor(i, w) - self._friction(w)
-                         for i, w in enumerate(self._speeds(speed_radps))])
+        return _torques(self._cmd, self._speeds(speed_radps), self._off, self._stuck, self._p, 2)
 
     def momentum_Nms(self, speed_radps: np.ndarray) -> np.ndarray:
         """J ω per wheel (relative to the bus), N m s."""
-        return self.config.spin_inertia_kgm2 * np.array(self._speeds(speed_radps))
+        return self.config.spin_inertia_kgm2 * self._speeds(speed_radps).copy()
 
     def power_W(self, speed_radps: np.ndarray) -> np.ndarray:
         """Electrical power per wheel, W."""
         c = self.config
-        w = np.array(self._speeds(speed_radps))
+        w = self._speeds(speed_radps)
         return c.quiescent_W + np.abs(self.motor_torque_Nm(w) * w) / c.motor_efficiency
 
     def inject_fault(self, kind: str | WheelFault, wheel: int | None = None) -> None:
@@ -192,8 +226,8 @@ class ReactionWheels:
             self._stuck[idx] = True
         else:
             self._unpowered[idx] = True
-        self._stuck_list = [bool(x) for x in self._stuck]
-        self._off = [bool(a or b) for a, b in zip(self._stuck, self._unpowered, strict=True)]
+        self._any_stuck = bool(self._stuck.any())
+        self._off = self._stuck | self._unpowered
 
     @property
     def faults(self) -> dict[str, list[int]]:

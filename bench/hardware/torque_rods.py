@@ -119,6 +119,12 @@ class TorqueRods:
         return self._target.copy()
 
     @property
+    def active(self) -> bool:
+        """Driven (a non-zero target) or still decaying (some |m| > 1e-9 A m²): the torque
+        m × B must be evaluated per physics step."""
+        return bool(self._target.any() or (np.abs(self._m) > 1e-9).any())
+
+    @property
     def duty(self) -> np.ndarray:
         """PWM on fractions per rod (zeros without PWM)."""
         return self._duty.copy()

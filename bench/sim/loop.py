@@ -243,16 +243,11 @@ class Simulation:
         self.devices.wheels.command(np.asarray(c.wheel_torque_Nm, dtype=float))
 
     # -- actuation between instants -------------------------------------------------------
-    def _rods_active(self) -> bool:
-        rods = self.devices.rods
-        return bool(np.any(rods.target_body_Am2 != 0.0) or
-                    np.any(np.abs(rods.moment_body_Am2) > 1e-9))
-
     def _advance(self, k0: int, k1: int) -> None:
         p, rods, wheels = self.plant, self.devices.rods, self.devices.wheels
         dt = self.s.time.physics_step_s
-        wheels_commanded = bool(np.any(wheels.command_Nm != 0.0))
-        if not (self._rods_active() or wheels_commanded or np.any(wheels.stuck)
+        stuck = wheels.any_stuck
+        if not (rods.active or wheels.commanded or stuck
                 or self._rod_off_step is not None and k0 <= self._rod_off_step < k1):
             p.set_rod_torque(np.zeros(3))
             p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
@@ -266,8 +261,9 @@ class Simulation:
             b_body = q_rotate(q_conj(p.q_eci_body), self.env_stage.b_eci_at((k + 0.5) * dt))
             p.set_rod_torque(rods.torque_body_Nm(b_body, m_mean))
             p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
-            for i in np.flatnonzero(wheels.stuck):
-                p.lock_wheel(int(i))
+            if stuck:
+                for i in np.flatnonzero(wheels.stuck):
+                    p.lock_wheel(int(i))
             p.step(1)
 
     # -- records --------------------------------------------------------------------------
