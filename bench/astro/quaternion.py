@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from bench.astro.vector import floats
+
 _TINY = 1e-12
 
 
@@ -25,8 +27,8 @@ def q_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     >>> q_mul(np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 0.0]))  # i j = k
     array([0., 0., 0., 1.])
     """
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
+    aw, ax, ay, az = floats(a)
+    bw, bx, by, bz = floats(b)
     return np.array(
         [
             aw * bw - ax * bx - ay * by - az * bz,
@@ -60,8 +62,8 @@ def q_rotate(q_a_b: np.ndarray, v_b: np.ndarray) -> np.ndarray:
     >>> np.round(q_rotate(q_z90, np.array([1.0, 0.0, 0.0])), 12) + 0.0
     array([0., 1., 0.])
     """
-    w, ux, uy, uz = (float(c) for c in q_a_b)
-    vx, vy, vz = (float(c) for c in v_b)
+    w, ux, uy, uz = floats(q_a_b)
+    vx, vy, vz = floats(v_b)
     # t = 2 u × v; v_a = v + w t + u × t (scalar arithmetic: np.cross costs ~15 µs per call)
     tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
     return np.array(

@@ -4,8 +4,17 @@ on 3-vectors)."""
 import numpy as np
 
 
+def floats(x) -> list[float]:
+    """The components of a small vector as Python floats, for scalar arithmetic (a float64
+    array's ``tolist()``: ~0.1 µs, against ~1 µs for a generator of ``float()`` calls). The
+    values are the same doubles either way."""
+    if isinstance(x, np.ndarray) and x.dtype == np.float64:
+        return x.tolist()
+    return [float(c) for c in x]
+
+
 def cross3(a, b) -> np.ndarray:
     """a × b for 3-vectors."""
-    ax, ay, az = (float(c) for c in a)
-    bx, by, bz = (float(c) for c in b)
+    ax, ay, az = floats(a)
+    bx, by, bz = floats(b)
     return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])

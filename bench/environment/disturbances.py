@@ -45,6 +45,7 @@ import numpy as np
 
 from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.quaternion import q_to_R
+from bench.astro.vector import floats
 from bench.environment.atmosphere import (
     DEFAULT_ATMOSPHERE,
     ExponentialAtmosphereConfig,
@@ -84,7 +85,7 @@ DEFAULT_RESIDUAL_DIPOLE_BODY_AM2 = (1.0 / math.sqrt(3.0),) * 3
 
 def _triple(v, what: str) -> tuple[float, float, float]:
     try:
-        x, y, z = (float(c) for c in v)
+        x, y, z = floats(v)
     except (TypeError, ValueError):
         raise ValueError(f"{what} must be a 3-vector, got {v!r}") from None
     if not all(math.isfinite(c) for c in (x, y, z)):

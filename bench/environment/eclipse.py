@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bench.astro.constants import R_EARTH_M
+from bench.astro.vector import floats
 
 # Solar radius, m (Vallado 4th ed., Appendix D / Algorithm 34: 696 000 km). The IAU 2015
 # nominal value 695 700 km shortens the LEO penumbra by 0.04 %.
@@ -68,7 +69,7 @@ DEFAULT_ECLIPSE = EclipseConfig()
 
 
 def _vec(v) -> tuple[float, float, float]:
-    x, y, z = (float(c) for c in v)
+    x, y, z = floats(v)
     return x, y, z
 
 

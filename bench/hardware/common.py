@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 
 from bench.astro.quaternion import q_mul, q_normalize, q_rotate
+from bench.astro.vector import floats
 from bench.sim import names
 
 # Two instants closer than this are the same instant (the loop's clock is integer ns).
@@ -158,8 +159,8 @@ def unit(v: np.ndarray) -> np.ndarray:
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
     """Angle (rad) between two non-zero vectors, accurate at small and large angles."""
-    ax, ay, az = (float(c) for c in a)
-    bx, by, bz = (float(c) for c in b)
+    ax, ay, az = floats(a)
+    bx, by, bz = floats(b)
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
 

@@ -34,6 +34,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from bench.astro.vector import cross3
 from bench.hardware.common import require, vec
 
 
@@ -77,12 +78,6 @@ def saturate(m_cmd_Am2: np.ndarray, m_max_Am2: float,
         return np.clip(m, -m_max_Am2, m_max_Am2)
     peak = float(np.max(np.abs(m))) if m.size else 0.0
     return m * (m_max_Am2 / peak) if peak > m_max_Am2 else m.copy()
-
-
-def cross(a, b) -> np.ndarray:
-    ax, ay, az = (float(c) for c in a)
-    bx, by, bz = (float(c) for c in b)
-    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 class TorqueRods:
@@ -180,7 +175,7 @@ class TorqueRods:
                        moment_body_Am2: np.ndarray | None = None) -> np.ndarray:
         """``m × B`` (N m, body), with the actual moment unless one is given."""
         m = self._m if moment_body_Am2 is None else moment_body_Am2
-        return cross(m, b_body_T)
+        return cross3(m, b_body_T)
 
     def power_W(self) -> float:
         """Electrical power: P_full Σ (m_i/m_max)² (linear drive), P_full Σ d_i (PWM)."""
