@@ -34,6 +34,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from bench.astro.vector import cross3
 from bench.hardware.common import require, vec
 
 
@@ -79,12 +80,6 @@ def saturate(m_cmd_Am2: np.ndarray, m_max_Am2: float,
     return m * (m_max_Am2 / peak) if peak > m_max_Am2 else m.copy()
 
 
-def cross(a, b) -> np.ndarray:
-    ax, ay, az = (float(c) for c in a)
-    bx, by, bz = (float(c) for c in b)
-    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
-
-
 class TorqueRods:
     """Three rods: ``TorqueRods(config)``; ``command(m)``, ``advance(dt)``, ``torque_body_Nm(b)``.
 
@@ -117,6 +112,12 @@ class TorqueRods:
     def target_body_Am2(self) -> np.ndarray:
         """The moment the rods are driven towards (the limited command, after faults)."""
         return self._target.copy()
+
+    @property
+    def active(self) -> bool:
+        """Driven (a non-zero target) or still decaying (some |m| > 1e-9 A m²): the torque
+        m × B must be evaluated per physics step."""
+        return bool(self._target.any() or (np.abs(self._m) > 1e-9).any())
 
     @property
     def duty(self) -> np.ndarray:
@@ -174,7 +175,7 @@ class TorqueRods:
                        moment_body_Am2: np.ndarray | None = None) -> np.ndarray:
         """``m × B`` (N m, body), with the actual moment unless one is given."""
         m = self._m if moment_body_Am2 is None else moment_body_Am2
-        return cross(m, b_body_T)
+        return cross3(m, b_body_T)
 
     def power_W(self) -> float:
         """Electrical power: P_full Σ (m_i/m_max)² (linear drive), P_full Σ d_i (PWM)."""
