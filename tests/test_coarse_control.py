@@ -239,14 +239,16 @@ def test_filter_bank_prunes_unlikely_filters_and_resolves_when_the_rest_agree():
     a._resolve_bank(100.0)
     assert a.mekf is bank[1]  # the most likely
     assert a.rivals == [bank[3], bank[0]]  # bank[2]: 60 above the best, pruned
-    assert a.bank_resolved_s is None
+    assert a._note == ""
     bank[3].state.neg_log_likelihood = 100.0  # now 90 above: pruned; bank[0] 80° off stays
     bank[0].state.q_eci_body = q_from_axis_angle(z, math.radians(20.0))
     a._resolve_bank(200.0)
     assert a.rivals == [bank[0]]
     bank[0].state.q_eci_body = q_from_axis_angle(z, math.radians(85.0))  # 15° from the best
     a._resolve_bank(300.0)
-    assert a.rivals == [] and a.mekf is bank[1] and a.bank_resolved_s == 300.0
+    assert a.rivals == [] and a.mekf is bank[1]
+    assert a._take_note() == ("lost-in-space filter bank resolved 300 s after the start: "
+                              "the likely filters agree") and a._note == ""
     # the window: a disagreeing likely rival is dropped once it is over
     a._start_filters(1000.0)
     for f in [a.mekf] + a.rivals:
@@ -254,4 +256,4 @@ def test_filter_bank_prunes_unlikely_filters_and_resolves_when_the_rest_agree():
     a._resolve_bank(3999.0)
     assert len(a.rivals) == 3
     a._resolve_bank(4000.0)
-    assert a.rivals == []
+    assert a.rivals == [] and a._note.endswith("window over")

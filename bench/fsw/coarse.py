@@ -198,7 +198,7 @@ class CoarseAdcs:
                                           mag_bias_noise_T_rts=c.mag_bias_noise_nT_rts * 1e-9),
                             J)
         self.rivals: list[MagMekf] = []  # the other hypotheses of a lost-in-space start
-        self.bank_resolved_s = None  # when the bank last resolved to one filter
+        self._note = ""  # for the event log (Commands.note), e.g. the bank's resolution
         self.modes = _ModeState(c.initial_mode)
         self.prev: _Clean | None = None
         self.last: _Clean | None = None
@@ -340,9 +340,12 @@ class CoarseAdcs:
         agree = all(2.0 * math.acos(min(1.0, abs(float(f.state.q_eci_body @ q0))))
                     <= c.hypothesis_agree_deg * DEG for f in rivals)
         self.mekf = best
-        self.rivals = [] if agree or t_s - self.filter_start_s >= c.hypothesis_window_s else rivals
+        over = t_s - self.filter_start_s >= c.hypothesis_window_s
+        self.rivals = [] if agree or over else rivals
         if not self.rivals:
-            self.bank_resolved_s = t_s
+            why = "the likely filters agree" if agree else "window over"
+            self._note = (f"lost-in-space filter bank resolved {t_s - self.filter_start_s:.0f} s "
+                          f"after the start: {why}")
 
     def _start_filters(self, t_s: float) -> None:
         """The filter (or the bank of `lost_in_space_hypotheses`) from the last two clean
@@ -432,7 +435,11 @@ class CoarseAdcs:
         return Commands(dipole_body_Am2=dipole, wheel_torque_Nm=np.zeros(3),
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),
-                        ideal_torque_body_Nm=ideal)
+                        ideal_torque_body_Nm=ideal, note=self._take_note())
+
+    def _take_note(self) -> str:
+        note, self._note = self._note, ""
+        return note
 
     def _switch_noise(self, t: float) -> None:
         """The pointing-phase rate process noise, once the PD law has acted long enough;
