@@ -61,7 +61,12 @@ from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate
 from bench.fsw.control.gains import PdGains, design_pd_gains, sampled_data_analysis
 from bench.fsw.control.pd import pd_torque
 from bench.geomag.sh_kernel import b_ecef_nT
-from bench.hardware.reaction_wheels import ReactionWheels
+from bench.hardware.reaction_wheels import (
+    ReactionWheels,
+    friction_torque,
+    law_parameters,
+    motor_torque,
+)
 from bench.scenario.loader import load_scenario
 from bench.scenario.schema import Scenario
 from bench.sim import gravity_kernel as gk
@@ -77,7 +82,7 @@ NS = 1_000_000_000
 W_KP, W_KD = 0, 3  # PD gains per body axis, N m/rad and N m s/rad
 W_JW = 6  # FSW's wheel spin inertia (h_w = J w), kg m^2
 W_CMD_MAX = 7  # FSW's per-wheel command limit, N m
-W_TAU_MAX, W_SPEED_MAX, W_TAPER, W_VISC, W_COUL, W_EPS = 8, 9, 10, 11, 12, 13  # wheel model
+W_WHEEL = 8  # the wheel model: reaction_wheels.law_parameters (6)
 W_ENV_T = 14  # environment period T, s
 W_DT_YR = 15  # field coefficients' time from their epoch, years
 W_T_BASE = 16  # time of the full Earth-orientation evaluation R_f, s
@@ -113,32 +118,6 @@ def _b_eci(coef, dt_yr, nmax, R, x, y, z):
     bx, by, bz = 1e-9 * b[0], 1e-9 * b[1], 1e-9 * b[2]
     return (R[0] * bx + R[3] * by + R[6] * bz, R[1] * bx + R[4] * by + R[7] * bz,
             R[2] * bx + R[5] * by + R[8] * bz)
-
-
-@njit(cache=True)
-def _motor(cmd, w, W):
-    """ReactionWheels._motor (no faults): torque limit, then the speed limiter's taper."""
-    tau_max = W[W_TAU_MAX]
-    tau = min(max(cmd, -tau_max), tau_max)
-    if tau * w > 0.0:
-        margin = W[W_SPEED_MAX] - abs(w)
-        if W[W_TAPER] > 0.0:
-            allowed = tau_max * min(max(margin / W[W_TAPER], 0.0), 1.0)
-        else:
-            allowed = tau_max if margin > 0.0 else 0.0
-        tau = min(max(tau, -allowed), allowed)
-    return tau
-
-
-@njit(cache=True)
-def _friction(w, W):
-    """ReactionWheels._friction: b w + c clip(w/eps, -1, 1)."""
-    eps = W[W_EPS]
-    if eps > 0.0:
-        s = min(max(w / eps, -1.0), 1.0)
-    else:
-        s = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
-    return W[W_VISC] * w + W[W_COUL] * s
 
 
 @njit(cache=True)
@@ -222,15 +201,16 @@ def reference_cycle(t_s, t_data_s, qpos, qvel, ctrl, origin, coef, W, I):
     u0 = -W[W_KP] * sg * ex - W[W_KD] * (wx - wbx) + (wy * h2w - wz * h1)
     u1 = -W[W_KP + 1] * sg * ey - W[W_KD + 1] * (wy - wby) + (wz * h0 - wx * h2w)
     u2 = -W[W_KP + 2] * sg * ez - W[W_KD + 2] * (wz - wbz) + (wx * h1 - wy * h0)
-    f0, f1, f2 = _friction(ws0, W), _friction(ws1, W), _friction(ws2, W)
+    P = W[W_WHEEL:W_WHEEL + 6]
+    f0, f1, f2 = friction_torque(ws0, P), friction_torque(ws1, P), friction_torque(ws2, P)
     cmax = W[W_CMD_MAX]
     c0, c1, c2 = (min(max(f0 - u0, -cmax), cmax), min(max(f1 - u1, -cmax), cmax),
                   min(max(f2 - u2, -cmax), cmax))
 
     # -- wheel drive (ReactionWheels.hinge_torque_Nm), held until the next cycle -----------
-    tau0 = _motor(c0, ws0, W) - f0
-    tau1 = _motor(c1, ws1, W) - f1
-    tau2 = _motor(c2, ws2, W) - f2
+    tau0 = motor_torque(c0, ws0, False, P) - f0
+    tau1 = motor_torque(c1, ws1, False, P) - f1
+    tau2 = motor_torque(c2, ws2, False, P) - f2
     ctrl[I[I_WHEEL_U]] = tau0
     ctrl[I[I_WHEEL_U + 1]] = tau1
     ctrl[I[I_WHEEL_U + 2]] = tau2
@@ -371,10 +351,7 @@ class ReferenceRun:
         W[W_KD:W_KD + 3] = self.gains.kd_Nms_per_rad
         W[W_JW] = LAW.wheel_spin_inertia_kgm2
         W[W_CMD_MAX] = LAW.wheel_max_torque_Nm
-        W[W_TAU_MAX], W[W_SPEED_MAX], W[W_TAPER] = rw.max_torque_Nm, rw.max_speed_radps, \
-            rw.speed_taper_radps
-        W[W_VISC], W[W_COUL], W[W_EPS] = rw.viscous_Nms_per_rad, rw.coulomb_Nm, \
-            rw.coulomb_smoothing_radps
+        W[W_WHEEL:W_WHEEL + 6] = law_parameters(rw)
         W[W_ENV_T] = s.rates.environment_period_s
         W[W_DT_YR] = fy._dt_yr
         self.W = W

@@ -2,8 +2,8 @@
 Python implementation they replaced, bit for bit, over commands, speeds across the limits and
 faults.
 
-Reference: `ReactionWheels._motor` / `_friction` as of commit 95b8806, kept below (only as
-this test's reference).
+Reference: the wheel laws (now `motor_torque` / `friction_torque`) as of commit 95b8806,
+kept below (only as this test's reference).
 """
 
 import numpy as np

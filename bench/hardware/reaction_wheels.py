@@ -81,12 +81,19 @@ class ReactionWheelConfig:
 
 
 # Compiled scalar laws: hinge_torque_Nm runs at every physics step, where numpy's (and
-# Python's) per-call overhead on 3 wheels would dominate (DESIGN §7). The parameter vector:
+# Python's) per-call overhead on 3 wheels would dominate (DESIGN §7). The parameter vector
+# (`law_parameters`):
 P_TAU_MAX, P_SPEED_MAX, P_TAPER, P_VISCOUS, P_COULOMB, P_EPS = range(6)
 
 
+def law_parameters(c: ReactionWheelConfig) -> np.ndarray:
+    """The parameter vector of `motor_torque` and `friction_torque` for one wheel model."""
+    return np.array([c.max_torque_Nm, c.max_speed_radps, c.speed_taper_radps,
+                     c.viscous_Nms_per_rad, c.coulomb_Nm, c.coulomb_smoothing_radps])
+
+
 @njit(cache=True)
-def _motor(cmd, w, off, p):
+def motor_torque(cmd, w, off, p):
     """The motor torque of one wheel: the command limited to ±τ_max, then, if it would raise
     |ω|, to τ_max clip((ω_max − |ω|)/taper, 0, 1) (a step at ω_max with no taper); 0 off."""
     if off:
@@ -104,7 +111,7 @@ def _motor(cmd, w, off, p):
 
 
 @njit(cache=True)
-def _friction(w, p):
+def friction_torque(w, p):
     """Friction of one wheel, ``b ω + c clip(ω/ε, −1, 1)`` (sign(ω) with ε = 0)."""
     eps = p[P_EPS]
     if eps > 0.0:
@@ -120,11 +127,12 @@ def _torques(cmd, w, off, stuck, p, which):
     out = np.empty(w.shape[0])
     for i in range(w.shape[0]):
         if which == 0:
-            out[i] = _motor(cmd[i], w[i], off[i], p)
+            out[i] = motor_torque(cmd[i], w[i], off[i], p)
         elif which == 1:
-            out[i] = _friction(w[i], p)
+            out[i] = friction_torque(w[i], p)
         else:
-            out[i] = 0.0 if stuck[i] else _motor(cmd[i], w[i], off[i], p) - _friction(w[i], p)
+            out[i] = (0.0 if stuck[i] else
+                      motor_torque(cmd[i], w[i], off[i], p) - friction_torque(w[i], p))
     return out
 
 
@@ -147,8 +155,7 @@ class ReactionWheels:
         self._unpowered = np.zeros(self.n, dtype=bool)
         self._off = np.zeros(self.n, dtype=bool)  # stuck or unpowered
         self._any_stuck = False
-        self._p = np.array([c.max_torque_Nm, c.max_speed_radps, c.speed_taper_radps,
-                            c.viscous_Nms_per_rad, c.coulomb_Nm, c.coulomb_smoothing_radps])
+        self._p = law_parameters(c)
 
     @property
     def stuck(self) -> np.ndarray:
@@ -185,12 +192,12 @@ class ReactionWheels:
 
     def motor_torque_Nm(self, speed_radps: np.ndarray) -> np.ndarray:
         """The motor torque: the command limited by the torque and speed limits, zero for an
-        unpowered or stuck wheel (`_motor`)."""
+        unpowered or stuck wheel (`motor_torque`)."""
         return _torques(self._cmd, self._speeds(speed_radps), self._off, self._stuck, self._p, 0)
 
     def friction_torque_Nm(self, speed_radps: np.ndarray) -> np.ndarray:
         """Friction torque on the rotor, in the direction of ω (it is subtracted):
-        ``b ω + c clip(ω/ε, −1, 1)`` (`_friction`)."""
+        ``b ω + c clip(ω/ε, −1, 1)`` (`friction_torque`)."""
         return _torques(self._cmd, self._speeds(speed_radps), self._off, self._stuck, self._p, 1)
 
     def hinge_torque_Nm(self, speed_radps: np.ndarray) -> np.ndarray:
