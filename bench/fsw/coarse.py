@@ -302,8 +302,10 @@ class CoarseAdcs:
             rate_perp = float(np.linalg.norm(self.mekf.state.w_body_radps))
         self._update_mode(t, rate_perp)
         if self.mekf.state is not None:  # to the start of this cycle, where the torque changes
+            r, _ = self.nav.state_at(t)
+            b_model = self.field.b_eci_T(t, r)
             for f in [self.mekf] + self.rivals:
-                self._propagate(t, f=f)
+                self._propagate(t, r, b_model, f)
         return self._control(t)
 
     def _filter(self, m) -> None:
@@ -376,14 +378,11 @@ class CoarseAdcs:
         except (ValueError, np.linalg.LinAlgError):
             return False
 
-    def _propagate(self, t: float, r=None, b_model=None, f: MagMekf | None = None) -> None:
-        """Filter `f` (default: the estimate) to t with the known torques: the rods'
-        (commanded, duty-averaged), gravity gradient at the onboard position, the calibrated
-        residual dipole's m × b and the estimated torque bias (inside MagMekf)."""
-        if r is None:
-            r, _ = self.nav.state_at(t)
-            b_model = self.field.b_eci_T(t, r)
-        (f or self.mekf).propagate(t, self.torque_est, r_eci_m=r, b_eci_T=b_model)
+    def _propagate(self, t: float, r: np.ndarray, b_model: np.ndarray, f: MagMekf) -> None:
+        """Filter `f` to t with the known torques: the rods' (commanded, duty-averaged),
+        gravity gradient at the onboard position r, the calibrated residual dipole's m × b in
+        the model field and the estimated torque bias (inside MagMekf)."""
+        f.propagate(t, self.torque_est, r_eci_m=r, b_eci_T=b_model)
 
     def _control(self, t: float) -> Commands:
         c = self.c
