@@ -319,11 +319,13 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.set_defaults(func=_cmd_montecarlo)
 
+    from bench.fsw.control.acquisition_study import add_acquisition_parser
     from bench.fsw.control.gains_cli import add_gains_parser
     from bench.geomag.cli import add_field_parser
 
     add_field_parser(sub)
     add_gains_parser(sub)
+    add_acquisition_parser(sub)
 
     p = sub.add_parser("list", help="list scenarios and the requirements they verify")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO|DIR")

@@ -257,3 +257,53 @@ def test_filter_bank_prunes_unlikely_filters_and_resolves_when_the_rest_agree():
     assert len(a.rivals) == 3
     a._resolve_bank(4000.0)
     assert a.rivals == [] and a._note.endswith("window over")
+
+
+def test_periodic_lqr_hold_is_entered_and_left_with_hysteresis():
+    """CoarseAdcs with `hold_law = "periodic_lqr"`: the PD law acquires; once every estimated
+    error is below `hold_enter_deg` (and the relative rate small) the dipole is the periodic
+    LQR's −K(t) x plus the residual-dipole cancellation; it stays so up to `hold_exit_deg`
+    and hands back to PD above it; both changes are events in the log."""
+    import math
+
+    from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
+    from bench.astro.quaternion import R_to_q, q_conj
+    from bench.fsw.coarse import CoarseAdcs, Config, _Clean
+    from bench.fsw.control.pd import attitude_rate_errors
+    from bench.fsw.interface import FswContext
+
+    J = np.diag([3.78, 3.80, 1.21])
+    R, mu = 6878137.0, 3.986004418e14
+    r = np.array([R, 0.0, 0.0])
+    v = math.sqrt(mu / R) * np.array([0.0, math.cos(0.9), math.sin(0.9)])
+    a = CoarseAdcs(Config(initial_mode="COARSE_POINT", hold_law="periodic_lqr",
+                          point_sigma_exit_deg=45.0),
+                   FswContext("2026-03-20T12:00:00Z", 1.0, J))
+    a.nav.update(0.0, r, v)  # (taken as ECEF: the geometry does not matter here)
+    a._design(r, v, 0.0)
+    a.last = _Clean(0.0, np.array([2e-5, 0.0, 1e-5]))
+    a.filter_start_s = 0.0
+    z = np.array([0.0, 0.0, 1.0])
+
+    def fly(t, error_deg):
+        ri, vi = a.nav.state_at(t)
+        q_ref = R_to_q(R_eci_lvlh(ri, vi))
+        q = q_mul(q_ref, q_from_axis_angle(z, math.radians(error_deg)))
+        w = q_rotate(q_conj(q), w_lvlh_eci_eci_radps(ri, vi))  # at rest relative to LVLH
+        a.mekf.initialize(q, w, t)
+        a.mekf.state.P[:3, :3] = np.eye(3) * math.radians(5.0) ** 2
+        cmd = a._control(t)
+        return cmd, attitude_rate_errors(q_ref, q, w, w_lvlh_eci_eci_radps(ri, vi))
+
+    cmd, _ = fly(1.0, 40.0)
+    assert not a.holding and cmd.note == ""  # acquiring with PD
+    cmd, (angle, rate) = fly(2.0, 20.0)
+    assert a.holding and cmd.note.startswith("periodic-LQR hold entered")
+    t0, K = a._hold_gains
+    m_ff = -np.asarray(a.c.residual_dipole_Am2) / a._duty()
+    np.testing.assert_allclose(cmd.dipole_body_Am2,
+                               -K[round((2.0 - t0) / 10.0)] @ np.concatenate((angle, rate)) + m_ff)
+    cmd, _ = fly(3.0, 50.0)  # between the thresholds: still holding
+    assert a.holding and cmd.note == ""
+    cmd, _ = fly(4.0, 70.0)
+    assert not a.holding and cmd.note.startswith("periodic-LQR hold left")

@@ -21,6 +21,9 @@ moment the PD law acts, the rate process noise `filter_torque_noise_point_Nm` an
 torque-bias / dipole-error states released from zero (`*_in_pointing_only`); the rods can
 cancel the estimated dipole error (`cancel_dipole_error`). Gains: `magnetic_gains`
 (default, optionally scaled per axis), the paper's, or an asymptotic LQR (`magnetic_lqr`).
+Optionally (`hold_law = "periodic_lqr"`) the PD law hands over, once the estimated errors
+are small, to a periodic LQR on the dipole (`periodic_lqr`), designed from the onboard orbit
+and field over the next two orbits.
 
 The MEKF starts when the detumble has brought the rate below `point_rate_deg_s` (the
 start of the dwell), from the last two clean readings (rate from Eq. 68, attitude unknown:
@@ -39,7 +42,7 @@ import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
-from bench.astro.quaternion import R_to_q, q_conj, q_rotate
+from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
@@ -47,15 +50,17 @@ from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
 from bench.fsw.control.pd import attitude_rate_errors, pd_torque
+from bench.fsw.control.periodic_lqr import periodic_lqr_gains
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.hypotheses import HYPOTHESIS_COUNTS, attitude_hypotheses
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
 from bench.fsw.estimation.message import estimate_message
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
-from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
+from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator, propagate_state
 from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
 
 DEG = math.pi / 180.0
+_HOLD_GAIN_STEP_S = 10.0  # sample spacing of the periodic-LQR gain schedule
 
 
 @dataclass(frozen=True)
@@ -129,6 +134,17 @@ class Config:
     # `hypothesis_prune_nll` is dropped; the bank resolves to the best once every remaining
     # filter agrees with it within `hypothesis_agree_deg`, or after `hypothesis_window_s`.
     # The PD law waits for that (and for `filter_settle_s`).
+    # Hold law once the PD law has acquired: "pd" (the PD law throughout) or "periodic_lqr"
+    # (control/periodic_lqr.py), entered when every estimated 3-2-1 error to LVLH is below
+    # `hold_enter_deg` and the estimated rate relative to LVLH below `hold_enter_rate_deg_s`,
+    # left (back to PD) when an error exceeds `hold_exit_deg`. Its weights: closed-loop
+    # bandwidth in units of the mean motion and the rate weight.
+    hold_law: str = "pd"
+    hold_enter_deg: float = 30.0
+    hold_enter_rate_deg_s: float = 0.03
+    hold_exit_deg: float = 60.0
+    hold_bandwidth_n: float = 4.0
+    hold_rate_weight: float = 0.0
     lost_in_space_hypotheses: int = 1
     hypothesis_prune_nll: float = 50.0
     hypothesis_agree_deg: float = 20.0
@@ -139,6 +155,10 @@ class Config:
             raise ValueError("initial_mode must be DETUMBLE or COARSE_POINT")
         if self.gain_design not in ("magnetic", "paper", "lqr"):
             raise ValueError("gain_design must be magnetic, paper or lqr")
+        if self.hold_law not in ("pd", "periodic_lqr"):
+            raise ValueError("hold_law must be pd or periodic_lqr")
+        if not 0 < self.hold_enter_deg < self.hold_exit_deg:
+            raise ValueError("need 0 < hold_enter_deg < hold_exit_deg")
         if self.torque_method not in ("projection", "clip"):
             raise ValueError("torque_method must be projection or clip")
         if not 0 < self.actuation_s:
@@ -210,6 +230,8 @@ class CoarseAdcs:
         self.filter_restarts = 0
         self.k_bdot = None
         self.pointing_since_s = None  # when the PD law started acting (None: not acting)
+        self.holding = False  # the periodic-LQR hold law acts (hold_law = "periodic_lqr")
+        self._hold_gains: tuple[float, np.ndarray] | None = None  # (t0, K at t0 + k step)
         self._rate_noise = rate_noise
         self._point_noise = (None if c.filter_torque_noise_point_Nm is None else
                              c.filter_torque_noise_point_Nm / float(np.max(np.diag(J))))
@@ -399,21 +421,28 @@ class CoarseAdcs:
             self.pointing_since_s = t
         elif not pointing:
             self.pointing_since_s = None
+            self.holding = False
         self._switch_noise(t)
         if pointing and self.last is not None:
             r, v = self.nav.state_at(t)
             q_ref = R_to_q(R_eci_lvlh(r, v))
             w_ref = w_lvlh_eci_eci_radps(r, v)
-            if self.K_lqr is not None:
-                angle_vec, rate_rel = attitude_rate_errors(q_ref, st.q_eci_body,
-                                                           st.w_body_radps, w_ref)
-                ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
-            else:
-                ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
-                                  self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
-            if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
-                ideal = ideal - st.torque_bias_Nm
+            angle_vec, rate_rel = attitude_rate_errors(q_ref, st.q_eci_body, st.w_body_radps,
+                                                       w_ref)
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
+            self._update_hold(t, q_ref, st.q_eci_body, rate_rel)
+            if self.holding:
+                m_law = -self._hold_gain(t, r, v) @ np.concatenate((angle_vec, rate_rel))
+                ideal = cross3(m_law, b_body) * self._duty()
+            else:
+                if self.K_lqr is not None:
+                    ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
+                else:
+                    ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
+                                      self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+                if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
+                    ideal = ideal - st.torque_bias_Nm
+                m_law = dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method)
             m_ff = np.zeros(3)
             if c.cancel_residual_dipole:
                 # the rods act for `duty` of the cycle, the residual dipole all of it
@@ -421,9 +450,7 @@ class CoarseAdcs:
                 if c.cancel_dipole_error and self.mekf.config.dipole_slice is not None:
                     m_cal = m_cal + st.dipole_error_Am2
                 m_ff = -m_cal / self._duty()
-            dipole = saturate_per_axis(
-                dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method) + m_ff,
-                c.m_max_Am2)
+            dipole = saturate_per_axis(m_law + m_ff, c.m_max_Am2)
         elif self.prev is not None and self.k_bdot is not None:
             dt = self.last.t_s - self.prev.t_s
             if dt > 0:
@@ -435,6 +462,42 @@ class CoarseAdcs:
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),
                         ideal_torque_body_Nm=ideal, note=self._take_note())
+
+    def _update_hold(self, t: float, q_ref: np.ndarray, q_est: np.ndarray,
+                     rate_rel: np.ndarray) -> None:
+        """Enter the periodic-LQR hold once the estimated errors are small, leave it when one
+        exceeds `hold_exit_deg` (hysteresis); noted in the event log."""
+        c = self.c
+        if c.hold_law != "periodic_lqr":
+            return
+        err = float(np.max(np.abs(error_angles_321(q_ref, q_est))))
+        if self.holding:
+            self.holding = err < c.hold_exit_deg * DEG
+            if not self.holding:
+                self._note = f"periodic-LQR hold left (estimated error {err / DEG:.0f} deg)"
+        elif (err < c.hold_enter_deg * DEG
+              and math.sqrt(float(rate_rel @ rate_rel)) < c.hold_enter_rate_deg_s * DEG):
+            self.holding = True
+            self._note = f"periodic-LQR hold entered (estimated error {err / DEG:.0f} deg)"
+
+    def _hold_gain(self, t: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """K(t) of the periodic LQR, designed over two orbits of the onboard orbit and
+        field from the onboard state, redesigned once an orbit."""
+        n = math.sqrt(MU_EARTH_M3PS2 / float(r @ r) ** 1.5)
+        period = 2.0 * math.pi / n
+        step = _HOLD_GAIN_STEP_S
+        if self._hold_gains is None or t - self._hold_gains[0] >= period:
+            samples = int(2.0 * period / step) + 1
+            b_lvlh = np.empty((samples, 3))
+            rk, vk = r, v
+            for k in range(samples):
+                b_lvlh[k] = R_eci_lvlh(rk, vk).T @ self.field.b_eci_T(t + k * step, rk)
+                rk, vk = propagate_state(rk, vk, None, step, self.nav.config)[:2]
+            K = periodic_lqr_gains(self.J, n, b_lvlh, step, self._duty(),
+                                   self.c.hold_bandwidth_n, self.c.hold_rate_weight)
+            self._hold_gains = (t, K)
+        t0, K = self._hold_gains
+        return K[int(round((t - t0) / step))]
 
     def _take_note(self) -> str:
         note, self._note = self._note, ""
