@@ -145,7 +145,8 @@ def _saturate(m):
 
 def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
         pd_start_s: float = 2400.0, window: tuple[float, float] = (5677.0, 17100.0),
-        kp_scale=(1.3, 1.3, 1.0), disturbances: bool = True, aero_Nm: float = 1e-6
+        kp_scale=(1.3, 1.3, 1.0), kd_scale=(1.0, 1.0, 1.0), disturbances: bool = True,
+        aero_Nm: float = 1e-6
         ) -> np.ndarray:
     """Worst per-axis error over the window of each case, deg. The orbit must extend two
     orbits past the window for ``law = "pd+lqr"`` (the gain's horizon)."""
@@ -163,7 +164,7 @@ def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
         dm, aero_Nm = 0.0 * dm, 0.0
     gains = magnetic_pd_gains(np.diag(INERTIA_KGM2), orbit.n)
     kp = gains.kp_Nm_per_rad * np.asarray(kp_scale, float)
-    kd = gains.kd_Nms_per_rad
+    kd = gains.kd_Nms_per_rad * np.asarray(kd_scale, float)
     k_bdot = bdot_gain(orbit.n, 60.0 * DEG, float(INERTIA_KGM2.min()))
     K = None
     if law == "pd+lqr":
