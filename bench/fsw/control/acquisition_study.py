@@ -146,10 +146,11 @@ def _saturate(m):
 def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
         pd_start_s: float = 2400.0, window: tuple[float, float] = (5677.0, 17100.0),
         kp_scale=(1.3, 1.3, 1.0), kd_scale=(1.0, 1.0, 1.0), disturbances: bool = True,
-        aero_Nm: float = 1e-6
+        aero_Nm: float = 1e-6, hold=(30.0, 0.03, 60.0)
         ) -> np.ndarray:
     """Worst per-axis error over the window of each case, deg. The orbit must extend two
-    orbits past the window for ``law = "pd+lqr"`` (the gain's horizon)."""
+    orbits past the window for ``law = "pd+lqr"`` (the gain's horizon); ``hold``: the
+    hand-over's entry angle (deg), entry rate (deg/s) and exit angle (deg)."""
     rng = np.random.default_rng(seed)
     n = cases
     e0 = np.column_stack((rng.uniform(-180, 180, n), rng.uniform(-90, 90, n),
@@ -188,8 +189,9 @@ def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
             m = np.cross(b, -kp * angle - kd * rate) / b2
             if K is not None:
                 err = np.max(np.abs(errors_321(q_err)), axis=1)
-                holding = np.where(holding, err < 60 * DEG,
-                                   (err < 30 * DEG) & (np.linalg.norm(rate, axis=1) < 0.03 * DEG))
+                holding = np.where(holding, err < hold[2] * DEG,
+                                   (err < hold[0] * DEG)
+                                   & (np.linalg.norm(rate, axis=1) < hold[1] * DEG))
                 m_lqr = -np.concatenate((angle, rate), axis=1) @ K[(k - int(pd_start_s)) // 10].T
                 m = np.where(holding[:, None], m_lqr, m)
         v_body = to_body(q, orbit.v[k][None, :])
