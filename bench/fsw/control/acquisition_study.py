@@ -5,16 +5,17 @@ lower.
 A rigid body (principal inertia, Table XVII) on a circular Keplerian orbit, RK4 at the 1 s
 control period with the dipole held over each cycle, torques: the rods' ``d · m × B`` (d the
 flight-rule-1 duty), gravity gradient, the residual dipole's calibration error ``δm × B``
-and an aerodynamic-like torque of fixed size about a random axis perpendicular to the
-velocity. B is the WMM2025 field (``geomag``, degree 12, IAU 2006 Earth rotation) along the
+and an aerodynamic-like torque of 1 µN m (the bench's at 500 km) about a random body axis
+crossed with the velocity. B is the WMM2025 field (degree 12, IAU 2006 Earth rotation) along the
 orbit, tabulated every 10 s and interpolated linearly. The cases are flown side by side
-(numpy, vectorised over the cases), so 128 cases take ~30 s.
+(numpy, vectorised over the cases), so 128 cases take ~40 s.
 
 Each case: B-dot (the flight software's gain and saturation, on the true field) until
 ``--pd-start-s``, then the PD law of `magnetic_gains` (× the scenario's `kp_scale`) through
-``m = b × u / |b|²``, or with ``--law pd+lqr`` the periodic-LQR hold (`periodic_lqr`) once
+``m = b × u / |b|²``, and with ``--law pd+lqr`` the periodic-LQR hold (`periodic_lqr`) once
 every 3-2-1 error is below 30° and the rate relative to LVLH below 0.03°/s (back to PD above
-60°) — `CoarseAdcs` with ``hold_law = "periodic_lqr"``. The verdict is ADC-3: every per-axis
+60°) — `CoarseAdcs` with ``hold_law = "periodic_lqr"``; the gain schedule is designed once
+along the true orbit and field. The verdict is ADC-3: every per-axis
 error ≤ 40° over the window. Dispersions as `scenarios/mc_coarse_pointing_v1.toml`: any
 attitude (3-2-1 angles uniform over the file's ranges), rates U(±0.2°/s) per axis, the true
 residual dipole 0.577 + N(0, 0.1) A m² per axis (truncated at ±0.3) against the flight
@@ -33,6 +34,7 @@ import sys
 import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2, R_EARTH_M
+from bench.astro.quaternion import R_to_q
 from bench.astro.time import Epoch
 from bench.fsw.control.bdot import bdot_gain
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
@@ -111,7 +113,6 @@ def q_from_321(e):
 
 
 def _q_eci_lvlh(R):
-    from bench.astro.quaternion import R_to_q
     return np.array([R_to_q(Rk) for Rk in R])
 
 
