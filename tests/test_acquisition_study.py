@@ -53,3 +53,12 @@ def test_short_study_runs_both_laws(orbit):
     for law in ("pd", "pd+lqr"):
         worst = study.fly(orbit, law, cases=4, pd_start_s=100.0, window=(200.0, 300.0))
         assert worst.shape == (4,) and np.all((worst >= 0) & (worst <= 180))
+
+
+@pytest.mark.parametrize("argv", [["--kp-scale", "1,2"], ["--hold", "60,0.03,30"],
+                                  ["--pd-start-s", "6000"], ["--cases", "0"]])
+def test_bad_options_exit_2_with_a_message(argv, capsys):
+    from bench.cli import main
+
+    assert main(["acquisition", *argv]) == 2
+    assert capsys.readouterr().err.startswith("bench acquisition: ")

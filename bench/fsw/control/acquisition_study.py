@@ -217,25 +217,48 @@ def add_acquisition_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--window-from-s", type=float, default=5677.0,
                    help="start of the ADC-3 window (default one orbit, 5677 s)")
     p.add_argument("--window-to-s", type=float, default=17100.0)
+    p.add_argument("--kp-scale", default="1.3,1.3,1", metavar="R,P,Y",
+                   help="multipliers of the magnetic PD gains' Kp (default the scenario's)")
+    p.add_argument("--kd-scale", default="1,1,1", metavar="R,P,Y")
+    p.add_argument("--hold", default="30,0.03,60", metavar="DEG,DEG_S,DEG",
+                   help="pd+lqr hand-over: entry angle, entry rate, exit angle")
     p.add_argument("--no-disturbances", action="store_true",
                    help="no dipole calibration error, no aerodynamic torque")
     p.set_defaults(func=_cmd_acquisition)
     return p
 
 
+def _triple(text: str, name: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(v > 0 for v in values):
+        raise ValueError(f"{name} needs three positive numbers, got {text!r}")
+    return values
+
+
 def _cmd_acquisition(args) -> int:
-    if not (0 <= args.pd_start_s < args.window_from_s < args.window_to_s and args.cases > 0):
-        print("bench acquisition: need 0 <= --pd-start-s < --window-from-s < --window-to-s "
-              "and --cases > 0", file=sys.stderr)
+    try:
+        kp, kd = _triple(args.kp_scale, "--kp-scale"), _triple(args.kd_scale, "--kd-scale")
+        hold = _triple(args.hold, "--hold")
+        if not (0 <= args.pd_start_s < args.window_from_s < args.window_to_s
+                and args.cases > 0 and hold[0] < hold[2]):
+            raise ValueError("need 0 <= --pd-start-s < --window-from-s < --window-to-s, "
+                             "--cases > 0 and the hold's entry angle below its exit angle")
+    except ValueError as exc:
+        print(f"bench acquisition: {exc}", file=sys.stderr)
         return 2
     # two orbits past the window: the periodic LQR's horizon at its end
     orbit = Orbit(500.0, 51.6, 30.0, "2026-03-20T12:00:00Z", args.window_to_s + 2 * 5677.0)
     worst = fly(orbit, args.law, args.cases, args.seed, args.pd_start_s,
-                (args.window_from_s, args.window_to_s), disturbances=not args.no_disturbances)
+                (args.window_from_s, args.window_to_s), kp_scale=kp, kd_scale=kd,
+                disturbances=not args.no_disturbances, hold=hold)
     ok = int(np.sum(worst <= 40.0))
     lo, hi = wilson_interval(ok, len(worst))
-    print(f"law {args.law}, PD from {args.pd_start_s:g} s, window [{args.window_from_s:g}, "
-          f"{args.window_to_s:g}] s, {len(worst)} cases (seed {args.seed})")
+    print(f"law {args.law}, PD from {args.pd_start_s:g} s (Kp x {args.kp_scale}, Kd x "
+          f"{args.kd_scale}), window [{args.window_from_s:g}, {args.window_to_s:g}] s, "
+          f"{len(worst)} cases (seed {args.seed})")
     print(f"ADC-3 (<= 40 deg per axis): {ok}/{len(worst)} ({ok / len(worst):.0%}, Wilson 95 % "
           f"[{lo:.2f}, {hi:.2f}]); worst error p50 {np.median(worst):.1f} deg, "
           f"p90 {np.percentile(worst, 90):.1f} deg")
