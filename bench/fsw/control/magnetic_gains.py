@@ -19,7 +19,9 @@ torque), scored on acquisition within one orbit and per-axis error ≤ 40° over
 
 Roll and pitch lean on gravity-gradient stiffness: Kp_xy ≈ 1.6 · 4n²(Iy − Iz) and
 Kd_xy ≈ 1.4 sqrt((Kp + 4n²(Iy − Iz)) Ix) (ζ ≈ 0.7 had the torque been three-axis); above
-~J (2.5n)² the loop goes unstable. Yaw, with no gravity-gradient stiffness (Iy − Ix =
+~J (2.5n)² the loop goes unstable when the PD law also holds (with the periodic-LQR hold,
+`periodic_lqr`, it only acquires, and Kp ×2.2 acquired as well or better in the truth-
+attitude study, docs/fsw.md). Yaw, with no gravity-gradient stiffness (Iy − Ix =
 0.02 kg m²), needs much more stiffness and very heavy damping (ζ ≈ 5.6 nominal) — the
 largest single improvement found. The field strength drops out of the gains (m = B × u/|B|²)
 while the steady torque stays well below 0.6 · m_max · B_min ≈ 1e-4 N m.
