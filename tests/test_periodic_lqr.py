@@ -8,7 +8,8 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_are
 
 from bench.fsw.control.gains import linear_model
-from bench.fsw.control.periodic_lqr import _skew, periodic_lqr_gains
+from bench.fsw.control.periodic_lqr import periodic_lqr_gains
+from bench.fsw.estimation.mekf_kernels import skew
 
 J = np.diag([3.78, 3.80, 1.21])  # paper Table XVII
 N = 2.0 * math.pi / 5677.0  # 500 km
@@ -34,7 +35,7 @@ def test_constant_field_gain_is_the_algebraic_riccati_solution():
     K = periodic_lqr_gains(J, N, np.tile(b, (12 * 568, 1)), step, DUTY, bandwidth_n=4.0,
                            rate_weight=0.5)
     A, Bt = linear_model(J, N)
-    Bm = Bt @ (-_skew(b)) * DUTY
+    Bm = Bt @ (-skew(b)) * DUTY
     j_max, wc = 3.80, 4.0 * N
     b_rms = float(np.linalg.norm(b))
     Q = np.diag([(j_max * wc * wc / b_rms) ** 2] * 3 + [0.5 * (j_max * wc / b_rms) ** 2] * 3)
@@ -47,7 +48,7 @@ def _monodromy(K: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
     A, Bt = linear_model(J, N)
     Phi = np.eye(6)
     for Kk, bk in zip(K, b, strict=True):  # control held over each step (zero-order hold)
-        Bm = Bt @ (-_skew(bk)) * DUTY
+        Bm = Bt @ (-skew(bk)) * DUTY
         Phi = expm((A - Bm @ Kk) * step) @ Phi
     return Phi
 

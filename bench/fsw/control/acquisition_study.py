@@ -157,6 +157,7 @@ def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
     e0 = np.column_stack((rng.uniform(-180, 180, n), rng.uniform(-90, 90, n),
                           rng.uniform(-180, 180, n))) * DEG
     q_il = _q_eci_lvlh(orbit.R_eci_lvlh)
+    q_li = q_il * np.array([1.0, -1.0, -1.0, -1.0])  # conjugates: LVLH <- ECI
     q = q_mul(np.repeat(q_il[:1], n, 0), q_from_321(e0))
     w = rng.uniform(-0.2, 0.2, (n, 3)) * DEG + to_body(q, orbit.w_lvlh_eci[0][None, :])
     dm = 0.577 - 0.5 + np.clip(rng.normal(0.0, 0.1, (n, 3)), -0.3, 0.3)
@@ -184,7 +185,7 @@ def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
             m = np.zeros_like(b) if b_prev is None else -(k_bdot / np.sqrt(b2)) * (bh - b_prev)
             b_prev = bh
         else:
-            q_err = q_mul(q_il[k] * np.array([1, -1, -1, -1]), q)
+            q_err = q_mul(q_li[k], q)
             rate = w - to_body(q, orbit.w_lvlh_eci[k][None, :])
             angle = 2.0 * np.where(q_err[:, :1] >= 0, 1.0, -1.0) * q_err[:, 1:]
             m = np.cross(b, -kp * angle - kd * rate) / b2
@@ -200,7 +201,7 @@ def fly(orbit: Orbit, law: str = "pd", cases: int = 128, seed: int = 0,
                + aero_Nm * np.cross(axis, -v_body / np.linalg.norm(v_body, axis=1, keepdims=True)))
         q, w = rigid_body_step(q, w, tau, orbit.r[k], orbit.r[k + 1])
         if k + 1 >= window[0]:
-            q_err = q_mul(q_il[k + 1] * np.array([1, -1, -1, -1]), q)
+            q_err = q_mul(q_li[k + 1], q)
             worst = np.maximum(worst, np.max(np.abs(errors_321(q_err)), axis=1))
     return worst / DEG
 

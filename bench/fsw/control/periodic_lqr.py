@@ -29,10 +29,7 @@ a 1 rad error is worth the dipole that would close a double integrator of inerti
 import numpy as np
 
 from bench.fsw.control.gains import linear_model
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+from bench.fsw.estimation.mekf_kernels import skew
 
 
 def periodic_lqr_gains(inertia_kgm2, mean_motion_radps: float, b_lvlh_T: np.ndarray,
@@ -53,7 +50,7 @@ def periodic_lqr_gains(inertia_kgm2, mean_motion_radps: float, b_lvlh_T: np.ndar
     q_theta = (j_max * wc * wc / b_rms) ** 2
     q_w = rate_weight * (j_max * wc / b_rms) ** 2
     Q = np.diag([q_theta] * 3 + [q_w] * 3)
-    Bm = np.array([Bt @ (-_skew(bk)) * duty for bk in b])
+    Bm = np.array([Bt @ (-skew(bk)) * duty for bk in b])
 
     def p_dot(P, B):
         PB = P @ B
