@@ -134,6 +134,10 @@ class Config:
     # `hypothesis_prune_nll` is dropped; the bank resolves to the best once every remaining
     # filter agrees with it within `hypothesis_agree_deg`, or after `hypothesis_window_s`.
     # The PD law waits for that (and for `filter_settle_s`).
+    lost_in_space_hypotheses: int = 1
+    hypothesis_prune_nll: float = 50.0
+    hypothesis_agree_deg: float = 20.0
+    hypothesis_window_s: float = 5677.0
     # Hold law once the PD law has acquired: "pd" (the PD law throughout) or "periodic_lqr"
     # (control/periodic_lqr.py), entered when every estimated 3-2-1 error to LVLH is below
     # `hold_enter_deg` and the estimated rate relative to LVLH below `hold_enter_rate_deg_s`,
@@ -145,10 +149,6 @@ class Config:
     hold_exit_deg: float = 60.0
     hold_bandwidth_n: float = 4.0
     hold_rate_weight: float = 0.0
-    lost_in_space_hypotheses: int = 1
-    hypothesis_prune_nll: float = 50.0
-    hypothesis_agree_deg: float = 20.0
-    hypothesis_window_s: float = 5677.0
 
     def __post_init__(self):
         if self.initial_mode not in ("DETUMBLE", "COARSE_POINT"):
