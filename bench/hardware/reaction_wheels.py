@@ -171,6 +171,11 @@ class ReactionWheels:
         return self._cmd.copy()
 
     @property
+    def motor_off(self) -> np.ndarray:
+        """Per wheel: no motor torque (stuck or unpowered)."""
+        return self._off.copy()
+
+    @property
     def commanded(self) -> bool:
         """Some wheel has a non-zero torque command."""
         return self._commanded

@@ -132,9 +132,10 @@ class TorqueRods:
         self._update_target()
         return self.target_body_Am2
 
-    def _update_target(self) -> None:
+    def target_for(self, m_cmd_body_Am2: np.ndarray) -> np.ndarray:
+        """The target a command would give (limits, PWM, faults), without applying it."""
         c = self.config
-        m = saturate(self._cmd, c.max_dipole_Am2, c.saturation)
+        m = saturate(vec(m_cmd_body_Am2, 3, "dipole command"), c.max_dipole_Am2, c.saturation)
         if c.pwm_period_s > 0.0:
             d = np.abs(m) / c.max_dipole_Am2
             if c.pwm_levels:
@@ -144,7 +145,11 @@ class TorqueRods:
         m = np.where(self._dead, 0.0, m)
         for axis, held in self._stuck.items():
             m[axis] = held
-        self._target = m
+        return m
+
+    def _update_target(self) -> None:
+        c = self.config
+        self._target = m = self.target_for(self._cmd)
         self._duty = np.abs(m) / c.max_dipole_Am2 if c.pwm_period_s > 0.0 else np.zeros(3)
 
     def moment_after(self, dt_s: float) -> np.ndarray:
@@ -168,6 +173,11 @@ class TorqueRods:
         """Move the moment on by ``dt_s``; return it."""
         self._m = self.moment_after(dt_s)
         return self.moment_body_Am2
+
+    def set_moment(self, moment_body_Am2: np.ndarray) -> None:
+        """The moment after an interval integrated elsewhere with the same law (the compiled
+        per-step path, bench.sim.actuation)."""
+        self._m = vec(moment_body_Am2, 3, "moment")
 
     # ---- outputs -------------------------------------------------------------------------
 

@@ -40,6 +40,7 @@ from bench.scenario.errors import ScenarioError
 from bench.scenario.fields import parse_table
 from bench.scenario.schema import SENSOR_NAMES, Scenario
 from bench.sim import names
+from bench.sim.actuation import Actuation
 from bench.sim.build import build_plant, gravity_config, inertia_matrix
 from bench.sim.devices import build_devices
 from bench.sim.environment_stage import EnvironmentStage
@@ -108,6 +109,8 @@ class Simulation:
         self.env_stage = EnvironmentStage(s.environment, self.init.epoch,
                                           s.rates.environment_period_s)
         self.devices = build_devices(s, self.plant.model)
+        self._actuation = Actuation(self.plant, self.devices.rods, self.devices.wheels,
+                                    s.time.physics_step_s)
         fsw_cls = load_flight_software(s.fsw.entry)
         config_cls = getattr(fsw_cls, "Config", None)
         config = parse_table(config_cls, s.fsw.config, file, "fsw.config") if config_cls else None
@@ -253,7 +256,11 @@ class Simulation:
             p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
             p.step(k1 - k0)
             return
-        for k in range(k0, k1):
+        if not stuck:
+            self._actuation.advance(k0, k1, self._rod_off_step, self.env_stage.sample,
+                                    self.env_stage.period_s)
+            return
+        for k in range(k0, k1):  # a seized wheel: locked after every step (Plant.lock_wheel)
             if k == self._rod_off_step:
                 rods.command(np.zeros(3))
             m_mean = rods.mean_moment_over(dt)
@@ -261,9 +268,8 @@ class Simulation:
             b_body = q_rotate(q_conj(p.q_eci_body), self.env_stage.b_eci_at((k + 0.5) * dt))
             p.set_rod_torque(rods.torque_body_Nm(b_body, m_mean))
             p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
-            if stuck:
-                for i in np.flatnonzero(wheels.stuck):
-                    p.lock_wheel(int(i))
+            for i in np.flatnonzero(wheels.stuck):
+                p.lock_wheel(int(i))
             p.step(1)
 
     # -- records --------------------------------------------------------------------------

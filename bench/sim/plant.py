@@ -122,7 +122,7 @@ class _Slot:
         if np.ctypeslib.as_array((ctypes.c_double * 1).from_address(time_addr))[0] != 1234.5:
             raise RuntimeError("cannot locate mjData.time for the gravity callback")
         data.time = saved
-        row[gk.TIME] = time_addr
+        row[gk.TIME] = self.time_addr = time_addr
         row[gk.KEY_D] = data._address
         gk.REGISTRY[self.index] = row
         self._finalizer = weakref.finalize(self, _release, self.index)
@@ -170,9 +170,12 @@ class Plant:
             str(names.MODEL_XML))
         self.data = mujoco.MjData(self.model)
         self._params = np.zeros(gk.N_PARAMS)
-        self._since_rebase = 0
+        self.since_rebase = np.zeros(1, dtype=np.int64)  # steps since the last re-centring
         self.set_gravity(gravity)
         self._slot = _Slot(self.model, self.data, self._params)
+        # mjData.time as a one-element view, for compiled code (bench.sim.actuation)
+        self.time_view = np.ctypeslib.as_array(
+            (ctypes.c_double * 1).from_address(self._slot.time_addr))
         _install_callback()
         m = self.model
         self.bus_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, names.BUS_BODY)
@@ -243,7 +246,7 @@ class Plant:
         p[gk.P_ORIGIN_T] = self.data.time
 
     def _rebase(self) -> None:
-        self._since_rebase = 0
+        self.since_rebase[0] = 0
         q, v = self._bus_q, self._bus_v
         r_now, v_now = self._origin_now()
         self._shift_origin(r_now + self.data.qpos[q:q + 3], v_now + self.data.qvel[v:v + 3])
@@ -395,9 +398,9 @@ class Plant:
         """Advance n physics steps (RK4, the model's timestep), re-centring the co-moving
         frame on the bus at least every `REBASE_STEPS` steps."""
         while n > 0:
-            if self._since_rebase >= REBASE_STEPS:
+            if self.since_rebase[0] >= REBASE_STEPS:
                 self._rebase()
-            k = min(n, REBASE_STEPS - self._since_rebase)
+            k = min(n, REBASE_STEPS - int(self.since_rebase[0]))
             mujoco.mj_step(self.model, self.data, nstep=k)
-            self._since_rebase += k
+            self.since_rebase[0] += k
             n -= k
