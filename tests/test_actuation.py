@@ -1,7 +1,8 @@
 """The compiled per-step actuation (bench/sim/actuation.py) against the same zero-order-hold
 scheme written with the device models and `Plant.step` (the loop's per-step path before it was
 compiled): equal bit for bit, including the rods' switch-off inside an interval, a re-centring
-of the co-moving frame and an unpowered wheel. The reference's physics (rod law, wheel laws,
+of the co-moving frame and an unpowered wheel. And the loop that samples the sensors between
+its stops from the recorded truth against one that stops at every sensor instant. The reference's physics (rod law, wheel laws,
 m x B) is tested against closed forms in tests/test_hardware.py and test_wheel_kernel.py."""
 
 from dataclasses import replace
@@ -12,7 +13,8 @@ import pytest
 from bench.astro.quaternion import q_conj, q_rotate
 from bench.hardware.torque_rods import TorqueRodConfig
 from bench.scenario.loader import load_scenario
-from bench.sim.loop import Simulation
+from bench.sim import actuation
+from bench.sim.loop import Schedule, Simulation
 from bench.sim.plant import REBASE_STEPS
 
 SCENARIO = "scenarios/fine_nadir_v1.toml"
@@ -54,7 +56,9 @@ def test_compiled_steps_equal_the_python_scheme(tau_s):
     # 1.5 rebase periods, the rods switched off a third of the way in
     n, off = REBASE_STEPS * 3 // 2, k0 + REBASE_STEPS // 3
     assert a.plant.since_rebase[0] + n > REBASE_STEPS  # a re-centring happens inside
-    a._actuation.advance(k0, k0 + n, off, a.env_stage.sample, a.env_stage.period_s)
+    starts = np.zeros(n, dtype=bool)
+    starts[0] = True  # one inter-instant interval: torques per step throughout
+    tape = a._actuation.advance(k0, k0 + n, starts, off, a.env_stage)
     python_steps(b, k0, k0 + n, off)
     pa, pb = a.plant, b.plant
     for name in ("qpos", "qvel", "ctrl", "qacc"):
@@ -66,6 +70,15 @@ def test_compiled_steps_equal_the_python_scheme(tau_s):
     assert np.array_equal(ra.moment_body_Am2, rb.moment_body_Am2)
     assert np.array_equal(ra.target_body_Am2, rb.target_body_Am2)
     assert np.array_equal(ra.target_body_Am2, [0.0, 0.0, 0.0])
+    # the truth recorded after the last step is the plant's
+    pa.forward()
+    row = tape[-1]
+    assert np.array_equal(row[actuation.T_R:actuation.T_R + 3], pa.r_eci_m)
+    assert np.array_equal(row[actuation.T_V:actuation.T_V + 3], pa.v_eci_mps)
+    assert np.array_equal(row[actuation.T_Q:actuation.T_Q + 4], pa.q_eci_body)
+    assert np.array_equal(row[actuation.T_W:actuation.T_W + 3], pa.w_body_radps)
+    assert np.array_equal(row[actuation.T_WS:], pa.wheel_speed_radps)
+    assert np.array_equal(row[actuation.T_M:actuation.T_M + 3], ra.moment_body_Am2)
     # the steps did something: the rods torqued the bus and the wheels spun up
     assert np.linalg.norm(pa.wheel_speed_radps - flown(tau_s).plant.wheel_speed_radps) > 0.1
 
@@ -80,3 +93,34 @@ def test_rod_target_for_keeps_faults():
     assert np.array_equal(rods.target_for(np.zeros(3)), [-0.0, 0.0, 5.0])
     assert np.array_equal(rods.target_for(np.array([20.0, 0.0, 0.0])), [-10.0, 0.0, 5.0])
     assert np.array_equal(rods.target_body_Am2, [-3.0, 4.0, 5.0])  # unchanged
+
+
+def every_instant(self, k, event_steps):
+    """`Schedule.next_stop` as it was: stop at every sensor instant too."""
+    periods = (self.environment, self.fsw, self.record, self.telemetry,
+               *self.sensors.values())
+    return min(min(k + p - k % p for p in periods), self.n_steps)
+
+
+@pytest.mark.parametrize("name, overrides, duration_s", [
+    ("fine_nadir_v1", [], 450.0),  # star tracker 5 Hz, tachometers 10 Hz; wheels from 382 s
+    ("coarse_detumble_v1", ["sensors.magnetometer.rate_hz=10"], 120.0),  # rods time-shared
+])
+def test_sensors_between_stops_equal_stopping_at_each(name, overrides, duration_s,
+                                                      monkeypatch):
+    """The same measurements, estimates and state bit for bit."""
+    path = f"scenarios/{name}.toml"
+    s = load_scenario(path, overrides, duration_s=duration_s)
+    sch = Schedule.from_scenario(s)
+    assert min(sch.sensors.values()) < sch.fsw  # sensor instants between the stops
+    fast = Simulation(s, path).run()
+    monkeypatch.setattr(Schedule, "next_stop", every_instant)
+    slow = Simulation(s, path).run()
+    for col in ("q_eci_body", "w_body_radps", "wheel_speed_radps", "rod_moment_body_Am2",
+                "est_q_eci_body", "est_w_body_radps"):
+        a, b = np.asarray(fast.history[col], float), np.asarray(slow.history[col], float)
+        assert np.array_equal(a, b, equal_nan=True), col
+    # actuated in between: the rods (detumble) or the wheels (fine) commanded
+    h = fast.history
+    assert (np.abs(np.asarray(h["dipole_cmd_body_Am2"], float)).max() > 1.0
+            or np.abs(np.asarray(h["wheel_torque_cmd_Nm"], float)).max() > 1e-4)

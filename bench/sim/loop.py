@@ -5,13 +5,20 @@ software -> actuator commands -> record/telemetry; then the plant advances to th
 instant. Every task period is a whole multiple of the physics step (checked at load), so all
 instants are exact step counts.
 
-Between instants the plant is stepped in one `mj_step(nstep=n)` call when no actuator needs
-per-step work. While the torque rods are energised (or decaying) or a wheel is commanded,
-it steps one physics step at a time: the rod torque m x B uses the rods' mean moment over the
-step and the field interpolated to the step's midpoint in the current body attitude, and the
-wheel hinge torque (motor minus friction, speed-limited) uses the current wheel speed; both are
-then held over the step (zero-order hold, DESIGN §4). With a zero wheel command the friction
-torque is evaluated at the start of each inter-instant interval and held over it.
+The loop stops (returns to Python) at events and at the environment, flight-software, record
+and telemetry instants. The plant is stepped from one stop to the next in one compiled call
+(`bench.sim.actuation`), which records the truth after every step; sensors due in between
+(a 5 Hz star tracker, 10 Hz tachometers) are then sampled from that record, in time order.
+Nothing they produce can be used before the next stop (the flight software runs only at
+stops), so this is the same as stopping at each of them (tests/test_actuation.py).
+
+Between instants (sensor instants included), while the torque rods are energised (or
+decaying) or a wheel is commanded, every physics step gets its own torques: the rod torque
+m x B uses the rods' mean moment over the step and the field interpolated to the step's
+midpoint in the current body attitude, and the wheel hinge torque (motor minus friction,
+speed-limited) uses the current wheel speed; both are then held over the step (zero-order
+hold, DESIGN §4). Otherwise there is no rod torque, and the wheels' friction torque is
+evaluated at the start of the interval and held over it.
 """
 
 import math
@@ -28,7 +35,6 @@ from bench.astro.quaternion import (
     error_angles_321,
     q_conj,
     q_mul,
-    q_rotate,
     q_to_R,
     q_to_rotvec,
 )
@@ -39,7 +45,7 @@ from bench.hardware.common import angle_between, site_mount
 from bench.scenario.errors import ScenarioError
 from bench.scenario.fields import parse_table
 from bench.scenario.schema import SENSOR_NAMES, Scenario
-from bench.sim import names
+from bench.sim import actuation, names
 from bench.sim.actuation import Actuation
 from bench.sim.build import build_plant, gravity_config, inertia_matrix
 from bench.sim.devices import build_devices
@@ -82,12 +88,20 @@ class Schedule:
                    max(1, _ns(1.0) // step))
 
     def next_stop(self, k: int, event_steps: list[int]) -> int:
-        """The first step index after k at which any task or event is due."""
-        periods = (self.environment, self.fsw, self.record, self.telemetry,
-                   *self.sensors.values())
+        """The first step index after k at which the loop stops: an event, or a task other
+        than a sensor sample (the sensors between stops are sampled from the truth of the
+        steps, `sensor_instants`)."""
+        periods = (self.environment, self.fsw, self.record, self.telemetry)
         nxt = [k + p - k % p for p in periods]
         nxt += [e for e in event_steps if e > k]
         return min(min(nxt), self.n_steps)
+
+    def sensor_instants(self, k0: int, k1: int) -> list[int]:
+        """The step indices strictly between k0 and k1 at which some sensor is due."""
+        due = set()
+        for p in self.sensors.values():
+            due.update(range(k0 + p - k0 % p, k1, p))
+        return sorted(due)
 
 
 class Abort(Exception):
@@ -212,11 +226,24 @@ class Simulation:
         self._truth_cache = (t_s, truth)
         return truth
 
-    def _sample_sensors(self, k: int, t_s: float) -> None:
+    def _truth_after_step(self, t_s: float, row: np.ndarray) -> Truth:
+        """The truth at a sensor instant between stops, from the row the steps recorded
+        (bench.sim.actuation T_* layout) and the environment's present sample."""
+        env, a = self.env_stage, actuation
+        row = row.copy()
+        return Truth(
+            t_s=t_s, r_eci_m=row[a.T_R:a.T_R + 3], v_eci_mps=row[a.T_V:a.T_V + 3],
+            q_eci_body=row[a.T_Q:a.T_Q + 4], w_body_radps=row[a.T_W:a.T_W + 3],
+            wheel_speed_radps=row[a.T_WS:], b_eci_T=env.b_eci_at(t_s),
+            sun_eci_m=env.sample.sun_eci_m, sunlit=env.sample.sunlit,
+            r_cubesat_eci_m=row[a.T_RC:a.T_RC + 3] if self.plant.cubesat_id >= 0 else None,
+            rod_moment_body_Am2=row[a.T_M:a.T_M + 3], R_ecef_eci=env.R_ecef_eci_at(t_s))
+
+    def _sample_sensors(self, k: int, t_s: float, truth: Truth | None = None) -> None:
         for name, sensor in self.devices.sensors.items():
             if k % self.schedule.sensors[name]:
                 continue
-            msg = sensor.sample(self._truth(t_s))
+            msg = sensor.sample(self._truth(t_s) if truth is None else truth)
             if msg is not None:
                 self._inbox[name].append(msg)
             if self.telemetry is not None and k % self.schedule.sensor_log == 0:
@@ -245,32 +272,19 @@ class Simulation:
             k + int(round(c.rod_on_s / self.s.time.physics_step_s))
         self.devices.wheels.command(np.asarray(c.wheel_torque_Nm, dtype=float))
 
-    # -- actuation between instants -------------------------------------------------------
+    # -- between stops ----------------------------------------------------------------------
     def _advance(self, k0: int, k1: int) -> None:
-        p, rods, wheels = self.plant, self.devices.rods, self.devices.wheels
-        dt = self.s.time.physics_step_s
-        stuck = wheels.any_stuck
-        if not (rods.active or wheels.commanded or stuck
-                or self._rod_off_step is not None and k0 <= self._rod_off_step < k1):
-            p.set_rod_torque(np.zeros(3))
-            p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
-            p.step(k1 - k0)
-            return
-        if not stuck:
-            self._actuation.advance(k0, k1, self._rod_off_step, self.env_stage.sample,
-                                    self.env_stage.period_s)
-            return
-        for k in range(k0, k1):  # a seized wheel: locked after every step (Plant.lock_wheel)
-            if k == self._rod_off_step:
-                rods.command(np.zeros(3))
-            m_mean = rods.mean_moment_over(dt)
-            rods.advance(dt)
-            b_body = q_rotate(q_conj(p.q_eci_body), self.env_stage.b_eci_at((k + 0.5) * dt))
-            p.set_rod_torque(rods.torque_body_Nm(b_body, m_mean))
-            p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
-            for i in np.flatnonzero(wheels.stuck):
-                p.lock_wheel(int(i))
-            p.step(1)
+        """Step the plant from stop k0 to stop k1 (bench.sim.actuation), then sample the
+        sensors due in between from the truth after each step, in time order."""
+        instants = self.schedule.sensor_instants(k0, k1)
+        starts = np.zeros(k1 - k0, dtype=bool)
+        starts[0] = True
+        starts[[m - k0 for m in instants]] = True
+        tape = self._actuation.advance(k0, k1, starts, self._rod_off_step, self.env_stage)
+        step_s = self.s.time.physics_step_s
+        for m in instants:
+            t_s = m * step_s
+            self._sample_sensors(m, t_s, self._truth_after_step(t_s, tape[m - k0 - 1]))
 
     # -- records --------------------------------------------------------------------------
     def _sample(self, t_s: float) -> dict:
