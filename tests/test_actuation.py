@@ -1,9 +1,10 @@
 """The compiled per-step actuation (bench/sim/actuation.py) against the same zero-order-hold
 scheme written with the device models and `Plant.step` (the loop's per-step path before it was
 compiled): equal bit for bit, including the rods' switch-off inside an interval, a re-centring
-of the co-moving frame and an unpowered wheel. And the loop that samples the sensors between
-its stops from the recorded truth against one that stops at every sensor instant. The reference's physics (rod law, wheel laws,
-m x B) is tested against closed forms in tests/test_hardware.py and test_wheel_kernel.py."""
+of the co-moving frame and an unpowered wheel. The reference's physics (rod law, wheel laws,
+m x B) is tested against closed forms in tests/test_hardware.py and test_wheel_kernel.py.
+And the loop that samples the sensors between its stops from the recorded truth against one
+that stops at every sensor instant."""
 
 from dataclasses import replace
 
