@@ -37,6 +37,7 @@ from bench.fsw.estimation.mag_mekf import (
     environment_torque,
     error_dynamics_matrix,
     expm_taylor,
+    linearization_noise,
     measurement_jacobian,
     nees,
     predicted_field_body,
@@ -664,3 +665,31 @@ def test_block_reset_and_noise_changes():
     assert growth[1] < 0.05 * growth[0]
     with pytest.raises(ValueError):
         MagMekfConfig(mag_bias_sigma_T=1e-6, normalize_field=True)
+
+
+def test_linearization_noise_is_the_covariance_of_the_second_order_term():
+    """Sampled: the quadratic term of R(δq)ᵀ b̂ = b̂ + b̂ × δθ + ½ δθ × (δθ × b̂) + ... for
+    δθ ~ N(0, P) has the covariance the function gives (Isserlis' theorem for Gaussian fourth
+    moments: Cov(δθᵀ M_i δθ, δθᵀ M_j δθ) = 2 tr(M_i P M_j P)). And the stacked numpy form
+    equals the per-component form of the definition bit for bit."""
+    rng = np.random.default_rng(7)
+    b = np.array([2.1e-5, -0.7e-5, 3.3e-5])
+    L = rng.normal(size=(3, 3)) * 0.2
+    P = L @ L.T + 0.01 * np.eye(3)
+    d = rng.multivariate_normal(np.zeros(3), P, size=400_000)
+    quad = 0.5 * np.cross(d, np.cross(d, b))
+    sampled = np.cov(quad.T)
+    got = linearization_noise(b, P)
+    assert np.allclose(got, sampled, rtol=0.02, atol=0.02 * np.abs(sampled).max())
+    for _ in range(200):
+        b = rng.normal(size=3) * 1e-5
+        L = rng.normal(size=(3, 3)) * rng.uniform(1e-3, 1.0)
+        P = L @ L.T
+        A = []
+        for i in range(3):
+            e = np.zeros(3)
+            e[i] = 1.0
+            A.append((0.25 * (np.outer(b, e) + np.outer(e, b)) - 0.5 * b[i] * np.eye(3)) @ P)
+        ref = np.array([[2.0 * float(np.sum(A[i] * A[j].T)) for j in range(3)]
+                        for i in range(3)])
+        assert np.array_equal(linearization_noise(b, P), ref)

@@ -6,7 +6,7 @@ needs work before MuJoCo advances it:
 - the rods' moment averaged over the step, m_tgt + (m - m_tgt) tau/dt (1 - e^(-dt/tau)), and
   the moment at its end, m_tgt + (m - m_tgt) e^(-dt/tau) (`TorqueRods.mean_moment_over`,
   `advance`); at the step where the flight software's rod-on time ends the target becomes
-  what a zero command gives (`TorqueRods.target_for`: faults kept);
+  what a zero command gives (faults kept: a stuck rod stays on);
 - the true field at the step's midpoint, the environment stage's linear interpolation
   B(t_k) + (t - t_k)/T (B(t_k + T) - B(t_k)) (`EnvironmentStage.b_eci_at`), rotated into the
   present body attitude, and the rod torque m x B (`TorqueRods.torque_body_Nm`);
@@ -218,8 +218,8 @@ class Actuation:
                 env: EnvironmentStage) -> np.ndarray:
         """Steps k0 .. k1 - 1 (``starts`` as `advance_steps`) in the field of ``env``'s
         present sample; returns the truth after each step (rows T_*, valid until the next
-        call). The rods' moment (and, past `rod_off_step`, their command of zero) is written
-        back to the rod model."""
+        call). The rods' moment is written back to the rod model, and a `rod_off_step` in the
+        interval is applied to it as a zero command."""
         n = k1 - k0
         if self._tape.shape[0] < n:
             self._tape = np.zeros((n, self._tape.shape[1]))
@@ -231,8 +231,9 @@ class Actuation:
         rod[R_M:R_M + 3] = rods.moment_body_Am2
         rod[R_TARGET:R_TARGET + 3] = rods.target_body_Am2
         off = -1 if rod_off_step is None or not k0 <= rod_off_step < k1 else rod_off_step
-        if off >= 0:
-            rod[R_OFF_TARGET:R_OFF_TARGET + 3] = rods.target_for(np.zeros(3))
+        if off >= 0:  # the zero command now; the kernel switches the target at `off`
+            rods.command(np.zeros(3))
+            rod[R_OFF_TARGET:R_OFF_TARGET + 3] = rods.target_body_Am2
         sample = env.sample
         if sample is not self._env_sample:
             self._env_sample = sample
@@ -242,8 +243,6 @@ class Actuation:
         advance_steps(self.plant.model._address, self.plant.data._address, n, k0, self.dt_s,
                       starts, wheels.commanded, off, *self._views, rod, field,
                       wheels.command_Nm, wheels.motor_off, self._law, tape)
-        if off >= 0:
-            rods.command(np.zeros(3))
         rods.set_moment(rod[R_M:R_M + 3])
         return tape
 

@@ -272,13 +272,15 @@ def linearization_noise(b_pred_body: np.ndarray, P_att: np.ndarray) -> np.ndarra
     start from collapsing P on the first, badly linearised, updates.
     """
     b = np.asarray(b_pred_body, dtype=float)
-    A = []
-    for i in range(3):
-        e = np.zeros(3)
-        e[i] = 1.0
-        M = 0.25 * (np.outer(b, e) + np.outer(e, b)) - 0.5 * b[i] * np.eye(3)
-        A.append(M @ P_att)
-    return np.array([[2.0 * float(np.sum(A[i] * A[j].T)) for j in range(3)] for i in range(3)])
+    E = _EYE3  # rows e_i; the three M_i stacked, M[i, r, c]
+    M = 0.25 * (b[None, :, None] * E[:, None, :] + E[:, :, None] * b[None, None, :]) \
+        - 0.5 * b[:, None, None] * E[None]
+    A = M @ P_att
+    # [i, j] = 2 sum(A_i * A_j^T), each sum over the 9 products
+    return 2.0 * (A[:, None] * A.transpose(0, 2, 1)[None]).reshape(3, 3, 9).sum(-1)
+
+
+_EYE3 = np.eye(3)
 
 
 _NONE3 = np.zeros(3)  # stands for an absent optional vector in the compiled kernels
