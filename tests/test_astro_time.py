@@ -16,7 +16,7 @@ import math
 import pytest
 
 from bench.astro.gmst import gmst82_rad, gmst_paper_rad
-from bench.astro.time import Epoch
+from bench.astro.time import Epoch, erfa_call
 
 DAY_S = 86400.0
 
@@ -196,3 +196,16 @@ def test_gmst82_at_j2000():
     # (Meeus Eq. 12.4 constant term; Vallado's θ_GMST constant).
     ep = Epoch.from_utc(2000, 1, 1, 12, 0, 0.0)
     assert math.degrees(gmst82_rad(ep)) == pytest.approx(280.46061837504, abs=1e-9)
+
+
+def test_erfa_call_is_the_wrapper():
+    """The ufunc path returns the wrapper's values exactly and leaves a bad status to it:
+    ERFA's own warning for a dubious year (utctai's status +1)."""
+    import erfa
+
+    for name, args in [("utctai", (2461119.5, 0.25)), ("taiutc", (2461119.5, 0.75)),
+                       ("taitt", (2451544.5, 0.5)), ("utcut1", (2457753.5, 0.9, -0.4)),
+                       ("jd2cal", (2461119.5, 0.3)), ("cal2jd", (2026, 3, 20))]:
+        assert tuple(erfa_call(name, *args)) == tuple(getattr(erfa, name)(*args)), name
+    with pytest.warns(erfa.ErfaWarning, match="dubious year"):
+        erfa_call("utctai", 2.0e6, 0.5)

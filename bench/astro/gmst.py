@@ -10,7 +10,7 @@ from bench.astro.constants import (
     SECONDS_PER_DAY,
     W_EARTH_RADPS,
 )
-from bench.astro.time import Epoch
+from bench.astro.time import Epoch, erfa_call
 
 _TWO_PI = 2.0 * math.pi
 _RAD_PER_SECOND_OF_TIME = _TWO_PI / SECONDS_PER_DAY  # 1 s of time = 15 arcsec
@@ -36,8 +36,8 @@ def gmst_paper_rad(epoch: Epoch) -> float:
     152.578788
     """
     u1, u2 = epoch.ut1()
-    iy, im, iday, fd = erfa.jd2cal(u1, u2)
-    d0a, d0b = erfa.cal2jd(iy, im, iday)  # 0h UT1 of the date, as (2400000.5, MJD)
+    iy, im, iday, fd = erfa_call("jd2cal", u1, u2)
+    d0a, d0b = erfa_call("cal2jd", iy, im, iday)  # 0h UT1 of the date, as (2400000.5, MJD)
     t0 = ((float(d0a) - JD_J2000) + float(d0b)) / DAYS_PER_JULIAN_CENTURY
     theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
     theta0 = math.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME

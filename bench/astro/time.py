@@ -23,6 +23,17 @@ import erfa
 
 from bench.astro.constants import SECONDS_PER_DAY
 
+
+def erfa_call(name: str, *args):
+    """``erfa.<name>(*args)`` through its ufunc: the same C routine without the wrapper's
+    broadcasting and status checks (~4 us a call; the loop converts times every cycle). A
+    non-zero status goes through the wrapper, which raises or warns as it always did."""
+    *out, status = getattr(erfa.ufunc, name)(*args)
+    if status:
+        return getattr(erfa, name)(*args)
+    return out
+
+
 _ISO_RE = re.compile(
     r"^\s*(\d{4})-(\d{2})-(\d{2})"
     r"(?:[T ](\d{2}):(\d{2})(?::(\d{2}(?:\.\d+)?))?)?"
@@ -124,7 +135,7 @@ class Epoch:
         """
         t1, t2 = self.tai()
         t1, t2 = _normalize(t1, t2 + dt_s / SECONDS_PER_DAY)
-        u1, u2 = erfa.taiutc(t1, t2)
+        u1, u2 = erfa_call("taiutc", t1, t2)
         return Epoch(*_normalize(float(u1), float(u2)), self.dut1_s)
 
     def seconds_since(self, other: "Epoch") -> float:
@@ -136,17 +147,17 @@ class Epoch:
     # ---- time scales --------------------------------------------------------------
     def tai(self) -> tuple[float, float]:
         """TAI as a split Julian date (``erfa.utctai``)."""
-        t1, t2 = erfa.utctai(self.jd1_utc, self.jd2_utc)
+        t1, t2 = erfa_call("utctai", self.jd1_utc, self.jd2_utc)
         return float(t1), float(t2)
 
     def tt(self) -> tuple[float, float]:
         """TT as a split Julian date (``erfa.utctai`` then ``erfa.taitt``)."""
-        t1, t2 = erfa.taitt(*self.tai())
+        t1, t2 = erfa_call("taitt", *self.tai())
         return float(t1), float(t2)
 
     def ut1(self) -> tuple[float, float]:
         """UT1 as a split Julian date (``erfa.utcut1`` with ``dut1_s``)."""
-        u1, u2 = erfa.utcut1(self.jd1_utc, self.jd2_utc, self.dut1_s)
+        u1, u2 = erfa_call("utcut1", self.jd1_utc, self.jd2_utc, self.dut1_s)
         return float(u1), float(u2)
 
     @property

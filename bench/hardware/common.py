@@ -133,7 +133,8 @@ def default_mount(site: str) -> Mount:
 def vec(x, n: int | None, what: str) -> np.ndarray:
     """``x`` as a float array of length n (any length if n is None); clear error otherwise."""
     a = np.array(x, dtype=float)
-    if a.ndim != 1 or (n is not None and a.shape[0] != n) or not np.all(np.isfinite(a)):
+    if a.ndim != 1 or (n is not None and a.shape[0] != n) or \
+            not all(map(math.isfinite, a.tolist())):  # np.isfinite: ~3 us on 3 numbers
         raise ValueError(f"{what} must be {n if n else 'a list of'} finite numbers, got {x!r}")
     return a
 

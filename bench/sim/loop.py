@@ -38,6 +38,7 @@ from bench.astro.quaternion import (
     q_to_R,
     q_to_rotvec,
 )
+from bench.astro.vector import cross3
 from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
@@ -389,7 +390,7 @@ class Simulation:
         if est.r_ecef_m is not None:
             R, r, v = truth.R_ecef_eci, truth.r_eci_m, truth.v_eci_mps
             r_ecef = R @ r
-            v_ecef = R @ v - np.cross(W_EARTH_ECEF_RADPS, r_ecef)
+            v_ecef = R @ v - cross3(W_EARTH_ECEF_RADPS, r_ecef)
             x["nav_pos_err_m"] = float(np.linalg.norm(est.r_ecef_m - r_ecef))
             x["nav_vel_err_mps"] = float(np.linalg.norm(est.v_ecef_mps - v_ecef))
         return x

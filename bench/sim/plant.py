@@ -29,6 +29,7 @@ import numpy as np
 from numba import cfunc, types
 
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
+from bench.astro.vector import cross3
 from bench.sim import gravity_kernel as gk
 from bench.sim import names
 
@@ -347,7 +348,7 @@ class Plant:
         R = d.xmat[b].reshape(3, 3)
         arm_body = R.T @ (d.subtree_com[b] - d.xpos[b])
         force_body = R.T @ d.qfrc_passive[v:v + 3]
-        return d.qfrc_passive[v + 3:v + 6] - np.cross(arm_body, force_body)
+        return d.qfrc_passive[v + 3:v + 6] - cross3(arm_body, force_body)
 
     def external_torque_body_Nm(self) -> np.ndarray:
         """Gravity-gradient (and tidal) torque on the spacecraft about the bus origin, body

@@ -9,12 +9,13 @@ when u is perpendicular to B. It is then limited to m_max per axis:
 
 import numpy as np
 
+from bench.astro.vector import cross3
 from bench.fsw.control.bdot import saturate_per_axis
 
 
 def dipole_for_torque(u_body_Nm: np.ndarray, b_body_T: np.ndarray, m_max_Am2: float,
                       method: str = "projection") -> np.ndarray:
-    m = np.cross(b_body_T, u_body_Nm) / float(b_body_T @ b_body_T)
+    m = cross3(b_body_T, u_body_Nm) / float(b_body_T @ b_body_T)
     if method == "clip":
         return np.clip(m, -m_max_Am2, m_max_Am2)
     return saturate_per_axis(m, m_max_Am2)

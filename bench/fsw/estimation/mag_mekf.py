@@ -61,6 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate, q_to_rotvec
+from bench.astro.vector import cross3
 from bench.fsw.estimation import mekf_kernels as kernels
 from bench.fsw.estimation.mekf_kernels import discretize, expm_taylor, skew
 
@@ -681,4 +682,4 @@ def rate_from_two_field_samples(b1_body_T: np.ndarray, b2_body_T: np.ndarray, dt
     bdot = (b2 - b1) / dt_s
     if bdot_model_body_Tps is not None:
         bdot = bdot - np.asarray(bdot_model_body_Tps, dtype=float)
-    return -np.cross(b_mid, bdot) / n2
+    return -cross3(b_mid, bdot) / n2
