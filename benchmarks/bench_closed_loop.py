@@ -1,15 +1,19 @@
 """Closed-loop speed: 3 h of each flight software in the loop, every sensor and disturbance of
 the scenario on, records at the scenario's rate, telemetry at the default decimation.
 
-Run: .venv/bin/python benchmarks/bench_closed_loop.py [--hours 3] [--repeats 3] [--profile]
+Run: .venv/bin/python benchmarks/bench_closed_loop.py [--hours 3] [--repeats 3] [--stages]
+                                                      [--profile]
 
 Scenarios (issue 7 items 3 and 4): `fine_nadir_v1` (star tracker 5 Hz, MEKF, GPS navigation,
 guidance, wheels, rods), `coarse_detumble_v1` (B-dot, rods, magnetometer), `coarse_pointing_v1`
 (magnetometer MEKF, rod PD). Prints the median wall time and real-time factor of each, and
-with --profile the top of a cProfile of the fine run. The machine is shared: quote medians.
+with --stages where each run's wall time goes (timers around the loop's stages, no profiler:
+one more run per scenario), with --profile the top of a cProfile of the fine run. The machine
+is shared: quote medians.
 """
 
 import argparse
+import collections
 import cProfile
 import pstats
 import statistics
@@ -18,6 +22,7 @@ import time
 from pathlib import Path
 
 from bench.scenario.loader import load_scenario
+from bench.sim import actuation, loop
 from bench.sim.loop import Simulation
 from bench.telemetry.channels import CHANNELS
 from bench.telemetry.mcap_log import McapLog
@@ -38,10 +43,48 @@ def one_run(name: str, duration_s: float) -> float:
     return wall
 
 
+STAGES = [(loop.Simulation, "_update_environment", "environment"),
+          (loop.Simulation, "_sample_sensors", "sensors (with their telemetry)"),
+          (loop.Simulation, "_write_sensor", "  of which sensor telemetry"),
+          (loop.Simulation, "_run_fsw", "flight software"),
+          (actuation.Actuation, "advance", "physics steps (compiled)"),
+          (loop.Simulation, "_sample", "record samples"),
+          (loop.Simulation, "_write_telemetry", "telemetry")]
+
+
+def stage_split(name: str, duration_s: float) -> None:
+    """One run with a timer around each stage (a few us of overhead per call)."""
+    spent = collections.defaultdict(float)
+    saved = [(cls, attr, getattr(cls, attr)) for cls, attr, _ in STAGES]
+
+    def timed(f, label):
+        def g(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                spent[label] += time.perf_counter() - t0
+        return g
+
+    for (cls, attr, f), (_, _, label) in zip(saved, STAGES, strict=True):
+        setattr(cls, attr, timed(f, label))
+    try:
+        wall = one_run(name, duration_s)
+    finally:
+        for cls, attr, f in saved:
+            setattr(cls, attr, f)
+    print(f"{name}: {wall:.2f} s wall, {wall / duration_s * 1e6:.0f} us per simulated second")
+    rest = wall - sum(v for label, v in spent.items() if not label.startswith(" "))
+    for label, v in [(label, spent[label]) for _, _, label in STAGES] + [
+            ("rest (loop, truth for the sensors)", rest)]:
+        print(f"  {label:36s} {v / duration_s * 1e6:6.0f} us/s  {100 * v / wall:5.1f} %")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=3.0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--stages", action="store_true")
     ap.add_argument("--profile", action="store_true")
     a = ap.parse_args()
     duration = a.hours * 3600.0
@@ -51,6 +94,9 @@ def main() -> None:
         med = statistics.median(walls)
         print(f"{name:20s} {med:10.1f} s {duration / med:12.0f}  "
               + ", ".join(f"{w:.1f}" for w in walls))
+    if a.stages:
+        for name in NAMES:
+            stage_split(name, duration)
     if a.profile:
         prof = cProfile.Profile()
         prof.runcall(one_run, NAMES[0], min(duration, 1800.0))
