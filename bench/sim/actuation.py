@@ -14,16 +14,18 @@ needs work before MuJoCo advances it:
   (`reaction_wheels.motor_torque`, `friction_torque`);
 
 all written to ``ctrl`` and held over the step. `advance_steps` does those steps and MuJoCo's
-`mj_step` between them in one compiled call, re-centring the co-moving frame every
-`plant.REBASE_STEPS` steps exactly as `Plant.step` does. In Python the same per-step work
-cost ~50 us a step against MuJoCo's ~10 us (docs/performance.md).
+`mj_step` between them in one compiled call, from one stop of the loop to the next,
+re-centring the co-moving frame every `plant.REBASE_STEPS` steps exactly as `Plant.step`
+does, and records the truth after every step (the loop samples the sensors due between its
+stops from it). In Python the same per-step work cost ~50 us a step against MuJoCo's ~10 us
+(docs/performance.md).
 
 `mj_step` is the C function of the library the mujoco package loaded (the same library, so
 the same passive-force callback and timer as `mujoco.mj_step`); it is resolved by name, so
 the kernel is cached on disk like the others. tests/test_actuation.py checks the compiled
 steps against the same scheme written with the device models and `Plant.step`, bit for bit.
-A seized wheel is not handled here (its lock needs MuJoCo's mass matrix): the loop steps it
-in Python (loop.py).
+With a seized wheel the steps run in Python instead (`Actuation._advance_seized`): its lock
+needs MuJoCo's mass matrix.
 """
 
 import math
@@ -129,7 +131,7 @@ def _rod_torque(k, dt, qpos, ctrl, bus_q, rod_u, rod, field, decay, ratio, rise)
 
 
 @njit(cache=True)
-def record_row(row, qpos, qvel, time, origin, bus_q, bus_v, cube_q, wheel_v, rod):
+def _record_row(row, qpos, qvel, time, origin, bus_q, bus_v, cube_q, wheel_v, rod):
     """The truth after a step (T_* layout): ECI position and velocity as `Plant.r_eci_m`,
     `v_eci_mps` (co-moving origin + MuJoCo state, same operations), attitude, rates, wheel
     speeds, rod moment, the CubeSat's ECI position (zeros without one)."""
@@ -192,7 +194,7 @@ def advance_steps(model, data, n, k0, dt, starts, commanded, rod_off_step, qpos,
             _rebase(qpos, qvel, time[0], origin, bus_q, bus_v, free_q, free_v)
         _mj_step(model, data)
         since_rebase[0] += 1
-        record_row(tape[j], qpos, qvel, time[0], origin, bus_q, bus_v, cube_q, wheel_v, rod)
+        _record_row(tape[j], qpos, qvel, time[0], origin, bus_q, bus_v, cube_q, wheel_v, rod)
 
 
 class Actuation:
