@@ -49,7 +49,7 @@ from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
-from bench.fsw.control.pd import attitude_rate_errors, pd_torque
+from bench.fsw.control.pd import attitude_rate_errors
 from bench.fsw.control.periodic_lqr import periodic_lqr_gains
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.hypotheses import HYPOTHESIS_COUNTS, attitude_hypotheses
@@ -430,7 +430,7 @@ class CoarseAdcs:
             angle_vec, rate_rel = attitude_rate_errors(q_ref, st.q_eci_body, st.w_body_radps,
                                                        w_ref)
             b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
-            self._update_hold(t, q_ref, st.q_eci_body, rate_rel)
+            self._update_hold(q_ref, st.q_eci_body, rate_rel)
             if self.holding:
                 m_law = -self._hold_gain(t, r, v) @ np.concatenate((angle_vec, rate_rel))
                 ideal = cross3(m_law, b_body) * self._duty()
@@ -438,8 +438,9 @@ class CoarseAdcs:
                 if self.K_lqr is not None:
                     ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
                 else:
-                    ideal = pd_torque(q_ref, st.q_eci_body, st.w_body_radps, w_ref,
-                                      self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad)
+                    # pd_torque's law on the errors already at hand (Eqs 61-63)
+                    ideal = (-self.gains.kp_Nm_per_rad * angle_vec
+                             - self.gains.kd_Nms_per_rad * rate_rel)
                 if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
                     ideal = ideal - st.torque_bias_Nm
                 m_law = dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method)
@@ -463,8 +464,7 @@ class CoarseAdcs:
                         mode=self.modes.mode, estimate=self._estimate(t),
                         ideal_torque_body_Nm=ideal, note=self._take_note())
 
-    def _update_hold(self, t: float, q_ref: np.ndarray, q_est: np.ndarray,
-                     rate_rel: np.ndarray) -> None:
+    def _update_hold(self, q_ref: np.ndarray, q_est: np.ndarray, rate_rel: np.ndarray) -> None:
         """Enter the periodic-LQR hold once the estimated errors are small, leave it when one
         exceeds `hold_exit_deg` (hysteresis); noted in the event log."""
         c = self.c
