@@ -114,7 +114,7 @@ def test_magnetometer_noise_std_and_bias_match_the_specification():
     cfg = MagnetometerConfig(rod_contamination=False)
     mag = Magnetometer(cfg, rng())
     tr = truth()
-    out = np.array([mag.sample(replace(tr, t_s=float(k))).b_sensor_T for k in range(N)])
+    out = np.array([mag.sample(tr.replace(t_s=float(k))).b_sensor_T for k in range(N)])
     np.testing.assert_allclose(out.std(axis=0), cfg.noise_T, rtol=0.05)
     np.testing.assert_allclose(out.mean(axis=0), tr.b_eci_T + np.array(cfg.bias_T),
                                atol=5 * cfg.noise_T / math.sqrt(N))
@@ -220,7 +220,7 @@ def test_star_tracker_noise_per_sensor_axis_is_15_15_70_arcsec():
     q_true = q_mul(tr.q_eci_body, tracker.q_body_sensor)
     err = []
     for k in range(N):
-        msg = tracker.sample(replace(tr, t_s=1000.0 + 0.2 * k))
+        msg = tracker.sample(tr.replace(t_s=1000.0 + 0.2 * k))
         assert msg.valid
         err.append(q_to_rotvec(q_mul(q_conj(q_true), msg.q_eci_sensor)))
     err = np.array(err) / ARCSEC_RAD
@@ -235,21 +235,21 @@ def test_star_tracker_is_invalid_until_ready_plus_first_attitude():
     valid = {}
     for k in range(0, 201):  # 0 .. 40 s at 5 Hz
         t = k / 5.0
-        valid[t] = tracker.sample(replace(tr, t_s=t)).valid
+        valid[t] = tracker.sample(tr.replace(t_s=t)).valid
         status = tracker.truth_and_measured().status
         assert status == (Status.WARMING_UP if t < 30 else
                           Status.ACQUIRING if t < 35 else Status.OK)
     assert min(t for t, v in valid.items() if v) == 35.0
     late = StarTracker(StarTrackerConfig(t_on_s=None), rng())
-    assert not late.sample(replace(tr, t_s=50.0)).valid
+    assert not late.sample(tr.replace(t_s=50.0)).valid
     assert late.truth_and_measured().status is Status.OFF
     late.power_on(100.0)
-    late.sample(replace(tr, t_s=99.0))
+    late.sample(tr.replace(t_s=99.0))
     assert late.truth_and_measured().status is Status.OFF
-    late.sample(replace(tr, t_s=100.0))
+    late.sample(tr.replace(t_s=100.0))
     assert late.truth_and_measured().status is Status.WARMING_UP
-    assert not late.sample(replace(tr, t_s=134.8)).valid
-    assert late.sample(replace(tr, t_s=135.0)).valid
+    assert not late.sample(tr.replace(t_s=134.8)).valid
+    assert late.sample(tr.replace(t_s=135.0)).valid
 
 
 @pytest.mark.parametrize("sun_deg, sunlit, valid", [(29.0, 1.0, False), (31.0, 1.0, True),
@@ -276,13 +276,13 @@ def test_star_tracker_earth_limb_exclusion(margin_deg, valid):
 def test_star_tracker_rate_limit_and_reacquisition():
     tracker = StarTracker(StarTrackerConfig(), rng())
     tr = tracker_truth(tracker)
-    assert tracker.sample(replace(tr, w_body_radps=0.9 * DEG_RAD * X)).valid
-    assert not tracker.sample(replace(tr, t_s=1000.2, w_body_radps=1.1 * DEG_RAD * Y)).valid
+    assert tracker.sample(tr.replace(w_body_radps=0.9 * DEG_RAD * X)).valid
+    assert not tracker.sample(tr.replace(t_s=1000.2, w_body_radps=1.1 * DEG_RAD * Y)).valid
     assert tracker.truth_and_measured().status is Status.RATE
     # back under the limit at 1000.4: a new lost-in-space solve of first_attitude_s = 5 s
     for k in range(2, 28):
         t = 1000.0 + 0.2 * k
-        assert tracker.sample(replace(tr, t_s=t)).valid is (t >= 1005.4 - 1e-9), t
+        assert tracker.sample(tr.replace(t_s=t)).valid is (t >= 1005.4 - 1e-9), t
 
 
 def test_star_tracker_misalignment_is_a_fixed_attitude_error():
@@ -322,7 +322,7 @@ def test_gps_output_is_truth_ecef_with_the_specified_errors():
 
     cfg = GpsConfig()
     gps = Gps(cfg, rng())
-    fixes = [gps.sample(replace(tr, t_s=100.0 + k)) for k in range(N)]
+    fixes = [gps.sample(tr.replace(t_s=100.0 + k)) for k in range(N)]
     er = np.array([f.r_ecef_m for f in fixes]) - r_ref
     ev = np.array([f.v_ecef_mps for f in fixes]) - v_ref
     np.testing.assert_allclose(er.std(axis=0), cfg.sigma_position_m, rtol=0.05)
@@ -352,7 +352,7 @@ def test_gps_gauss_markov_errors_keep_sigma_and_correlate():
     gps = Gps(cfg, rng())
     tr = gps_truth()
     r_ref = tr.R_ecef_eci @ tr.r_eci_m
-    e = np.array([gps.sample(replace(tr, t_s=100.0 + k)).r_ecef_m for k in range(N)]) - r_ref
+    e = np.array([gps.sample(tr.replace(t_s=100.0 + k)).r_ecef_m for k in range(N)]) - r_ref
     np.testing.assert_allclose(e.std(axis=0), cfg.sigma_position_m, rtol=0.05)
     lag1 = np.mean([np.corrcoef(e[:-1, i], e[1:, i])[0, 1] for i in range(3)])
     assert lag1 == pytest.approx(math.exp(-0.5), abs=0.03)
@@ -395,12 +395,12 @@ def test_sun_sensor_sees_the_lit_earth_as_a_false_reading():
     expected = 0.3 * (R_EARTH_M / R0_M) ** 2
     assert msg.cos_angle == pytest.approx(expected, rel=1e-12)  # ~0.26, direct sun behind
     assert msg.valid and s.truth_and_measured().truth["direct"] == 0.0
-    tilted = s.sample(replace(nadir, q_eci_body=q_align(Z, np.array([-0.5, 0.0,
+    tilted = s.sample(nadir.replace(q_eci_body=q_align(Z, np.array([-0.5, 0.0,
                                                                      math.sqrt(3) / 2]))))
     assert tilted.cos_angle == pytest.approx(expected * 0.5, rel=1e-12)
     # sun 60 deg from the local zenith of the sub-satellite point: half the lit fraction
     a = math.radians(60.0)
-    slant = s.sample(replace(nadir, sun_eci_m=AU_M * np.array([math.cos(a), math.sin(a), 0])))
+    slant = s.sample(nadir.replace(sun_eci_m=AU_M * np.array([math.cos(a), math.sin(a), 0])))
     assert slant.cos_angle == pytest.approx(expected * 0.5, rel=1e-9)
     off = SunSensor(SunSensorConfig(noise=0.0, albedo=0.0), rng())
     assert not off.sample(nadir).valid
@@ -430,6 +430,44 @@ def test_wheel_tach_noise_and_quantisation():
         np.testing.assert_allclose(m / q, np.round(m / q), atol=1e-6)
         assert np.all(np.abs(m - w) <= q / 2 + 1e-12)
 
+
+
+def test_wheel_tach_is_its_formula_bit_for_bit():
+    """The scalar implementation is the docstring's array formula, quantize(ω + bias +
+    bias_jump + σ n, quantum), with the same noise stream: bit for bit, signed zeros
+    included, with and without a bias jump (np.round, the reference, rounds half to even)."""
+    cfg = WheelTachConfig(bias_radps=0.003)
+    tach, noise = WheelTach(cfg, rng(7)), rng(7)
+    speeds = np.vstack([rng(8).uniform(-600.0, 600.0, (300, 3)),
+                        rng(9).normal(0.0, 0.02, (300, 3)),  # near rest: -0.0 readings
+                        np.full((4, 3), 0.5 * cfg.quantum_radps)])  # exact halves
+    jump = np.zeros(3)
+    for k, w in enumerate(speeds):
+        if k == 400:
+            tach.inject_fault("bias_jump", bias=np.array([0.01, -0.02, 0.0]))
+            jump = np.array([0.01, -0.02, 0.0])
+        got = tach.sample(truth(wheel_speed_radps=w, t_s=float(k))).speed_radps
+        want = np.round((w + cfg.bias_radps + jump + cfg.noise_radps * noise.standard_normal(3))
+                        / cfg.quantum_radps) * cfg.quantum_radps
+        assert got.tobytes() == want.tobytes(), k
+
+
+def test_truth_reads_its_environment_sample_when_asked():
+    """A Truth given the environment sample of its instant evaluates the field and the
+    Earth rotation from that sample on first use, whatever the stage did since."""
+    from bench.sim.environment_stage import EnvironmentSample
+    R0 = np.eye(3)
+    sample = EnvironmentSample(t_s=10.0, R_ecef_eci=R0, b_eci_T=np.array([1e-5, 0.0, 0.0]),
+                               b_next_eci_T=np.array([3e-5, 0.0, 0.0]), sun_eci_m=np.ones(3),
+                               sunlit=1.0, disturbances=None, period_s=1.0)
+    tr = truth(t_s=10.25, environment=sample, b_eci_T=None, R_ecef_eci=None)
+    np.testing.assert_allclose(tr.b_eci_T, [1.5e-5, 0.0, 0.0], rtol=1e-15)
+    angle = 2.0 * math.pi * 1.00273781191135448 / 86400.0 * 0.25  # ERA rate (IERS 2010) x 0.25 s
+    np.testing.assert_allclose(tr.R_ecef_eci[0, :2], [math.cos(angle), math.sin(angle)],
+                               rtol=1e-15)
+    assert tr.replace(t_s=10.5).b_eci_T is tr.b_eci_T  # evaluated once, kept by replace
+    with pytest.raises(TypeError, match="environment"):
+        truth(b_eci_T=None)
 
 # ---- target line of sight -------------------------------------------------------------------
 
@@ -514,7 +552,7 @@ VALUE = {"magnetometer": "b_sensor_T", "star_tracker": "q_eci_sensor", "gps": "r
 def moved(name: str, tr: Truth) -> Truth:
     """A different truth, later, that changes every sensor's output."""
     q = q_mul(tr.q_eci_body, q_from_axis_angle(np.array([0.3, 0.2, 1.0]), math.radians(3)))
-    return replace(tr, t_s=tr.t_s + 1.0, q_eci_body=q, b_eci_T=1.1 * tr.b_eci_T,
+    return tr.replace(t_s=tr.t_s + 1.0, q_eci_body=q, b_eci_T=1.1 * tr.b_eci_T,
                    r_eci_m=tr.r_eci_m + np.array([0.0, 50.0, 0.0]),
                    r_cubesat_eci_m=None if tr.r_cubesat_eci_m is None
                    else tr.r_cubesat_eci_m + np.array([0.0, 52.0, 0.0]),
@@ -611,7 +649,7 @@ def test_latency_delivers_each_message_when_due_with_its_time_tag():
     # latency a whole number of periods: each sample delivers the one made latency_s ago
     tracker = StarTracker(StarTrackerConfig(latency_s=0.4), rng())
     tr = tracker_truth(tracker)
-    tags = [tracker.sample(replace(tr, t_s=100.0 + 0.2 * k)) for k in range(6)]
+    tags = [tracker.sample(tr.replace(t_s=100.0 + 0.2 * k)) for k in range(6)]
     assert tags[:2] == [None, None]
     assert [m.t_s for m in tags[2:]] == pytest.approx([100.0, 100.2, 100.4, 100.6])
     # poll() delivers between samples; the newest due message wins
@@ -632,7 +670,7 @@ def test_same_seed_same_samples(name):
         sensor = type(sensor)(type(sensor.config)(), np.random.default_rng(seed))
         out = []
         for k in range(50):
-            m = sensor.sample(replace(tr, t_s=tr.t_s + k))
+            m = sensor.sample(tr.replace(t_s=tr.t_s + k))
             out.append(np.atleast_1d(np.asarray(getattr(m, VALUE[name]), dtype=float)))
         return np.array(out)
 

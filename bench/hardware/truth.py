@@ -1,24 +1,76 @@
 """The truth the sensor and actuator models see at one instant (never the flight software)."""
 
-from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 
-@dataclass(frozen=True)
+class TruthEnvironment(Protocol):
+    """Where the truth's environment terms come from when they are not given as arrays: the
+    environment stage's sample of the instant (`bench.sim.environment_stage.
+    EnvironmentSample`), which later environment instants do not change."""
+
+    def b_eci_at(self, t_s: float) -> np.ndarray: ...
+
+    def R_ecef_eci_at(self, t_s: float) -> np.ndarray: ...
+
+
 class Truth:
-    t_s: float  # simulated time since the scenario epoch
-    r_eci_m: np.ndarray
-    v_eci_mps: np.ndarray
-    q_eci_body: np.ndarray
-    w_body_radps: np.ndarray
-    wheel_speed_radps: np.ndarray
-    b_eci_T: np.ndarray  # geomagnetic field at the spacecraft (truth model)
-    sun_eci_m: np.ndarray  # Earth -> Sun vector
-    sunlit: float  # 1 in sunlight, 0 in umbra, between in penumbra
-    r_cubesat_eci_m: np.ndarray | None  # None when no CubeSat is flown
-    rod_moment_body_Am2: np.ndarray  # actual torque-rod moments (for contamination)
-    # Truth rotation GCRF -> ITRS at t_s, r_ecef = R_ecef_eci @ r_eci (bench.astro.frames.
-    # R_ecef_eci of the epoch at t_s); the GPS reports in ECEF. The Earth-albedo model of the
-    # sun sensor needs only r_eci_m and sun_eci_m, already here.
-    R_ecef_eci: np.ndarray
+    """The true state at ``t_s``, read-only by convention (the sensor models only read it).
+
+    ``b_eci_T`` and ``R_ecef_eci`` are given as arrays or, with ``environment``, evaluated
+    from it the first time a sensor reads them: most sensors sampled between the loop's
+    stops (tachometers, star tracker) need neither, and the two cost ~7 µs an instant.
+    """
+
+    _FIELDS = ("t_s", "r_eci_m", "v_eci_mps", "q_eci_body", "w_body_radps", "wheel_speed_radps",
+               "sun_eci_m", "sunlit", "r_cubesat_eci_m", "rod_moment_body_Am2")
+    __slots__ = ("t_s", "r_eci_m", "v_eci_mps", "q_eci_body", "w_body_radps",
+                 "wheel_speed_radps", "sun_eci_m", "sunlit", "r_cubesat_eci_m",
+                 "rod_moment_body_Am2", "_b_eci_T", "_R_ecef_eci", "_environment")
+
+    def __init__(self, *, t_s: float, r_eci_m: np.ndarray, v_eci_mps: np.ndarray,
+                 q_eci_body: np.ndarray, w_body_radps: np.ndarray,
+                 wheel_speed_radps: np.ndarray, sun_eci_m: np.ndarray, sunlit: float,
+                 r_cubesat_eci_m: np.ndarray | None, rod_moment_body_Am2: np.ndarray,
+                 b_eci_T: np.ndarray | None = None, R_ecef_eci: np.ndarray | None = None,
+                 environment: TruthEnvironment | None = None):
+        if environment is None and (b_eci_T is None or R_ecef_eci is None):
+            raise TypeError("Truth needs b_eci_T and R_ecef_eci, or an environment")
+        self.t_s = t_s  # simulated time since the scenario epoch
+        self.r_eci_m = r_eci_m
+        self.v_eci_mps = v_eci_mps
+        self.q_eci_body = q_eci_body
+        self.w_body_radps = w_body_radps
+        self.wheel_speed_radps = wheel_speed_radps
+        self.sun_eci_m = sun_eci_m  # Earth -> Sun vector
+        self.sunlit = sunlit  # 1 in sunlight, 0 in umbra, between in penumbra
+        self.r_cubesat_eci_m = r_cubesat_eci_m  # None when no CubeSat is flown
+        self.rod_moment_body_Am2 = rod_moment_body_Am2  # actual rod moments (contamination)
+        self._b_eci_T = b_eci_T
+        self._R_ecef_eci = R_ecef_eci
+        self._environment = environment
+
+    @property
+    def b_eci_T(self) -> np.ndarray:
+        """Geomagnetic field at the spacecraft (truth model), T, ECI."""
+        if self._b_eci_T is None:
+            self._b_eci_T = self._environment.b_eci_at(self.t_s)
+        return self._b_eci_T
+
+    @property
+    def R_ecef_eci(self) -> np.ndarray:
+        """Truth rotation GCRF -> ITRS at t_s, ``r_ecef = R_ecef_eci @ r_eci``
+        (`bench.astro.frames.R_ecef_eci` of the epoch at t_s); the GPS reports in ECEF. The
+        sun sensor's Earth-albedo model needs only r_eci_m and sun_eci_m."""
+        if self._R_ecef_eci is None:
+            self._R_ecef_eci = self._environment.R_ecef_eci_at(self.t_s)
+        return self._R_ecef_eci
+
+    def replace(self, **changes) -> "Truth":
+        """A copy with the given fields changed (as `dataclasses.replace`)."""
+        values = {name: getattr(self, name) for name in self._FIELDS}
+        values.update(b_eci_T=self._b_eci_T, R_ecef_eci=self._R_ecef_eci,
+                      environment=self._environment)
+        values.update(changes)
+        return Truth(**values)

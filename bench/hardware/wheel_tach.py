@@ -14,8 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bench.astro.vector import floats
 from bench.fsw.messages import WheelTachReading
-from bench.hardware.common import RPM_RADPS, SensorModel, Status, quantize, require
+from bench.hardware.common import RPM_RADPS, SensorModel, Status, require
 from bench.hardware.truth import Truth
 
 
@@ -42,13 +43,22 @@ class WheelTach(SensorModel):
     BIAS_SHAPE = None
 
     def _measure(self, truth: Truth):
+        # Scalar arithmetic on the few wheels (numpy's per-call overhead is most of the cost
+        # of 3-element operations): the same doubles as the array form element by element
+        # (round() rounds half to even like np.round; copysign keeps np.round's -0.0).
         c = self.config
-        w = np.asarray(truth.wheel_speed_radps, dtype=float)
-        meas = w + c.bias_radps + self._bias_jump
+        w = floats(truth.wheel_speed_radps)
+        jump = self._bias_jump
+        jumps = floats(jump) if isinstance(jump, np.ndarray) else [jump] * len(w)
+        meas = [wi + c.bias_radps + ji for wi, ji in zip(w, jumps, strict=True)]
         if c.noise_radps > 0.0:
-            meas = meas + c.noise_radps * self.rng.standard_normal(w.shape[0])
-        meas = quantize(meas, c.quantum_radps)
-        return WheelTachReading(truth.t_s, meas), {"speed_radps": w.copy()}, Status.OK
+            noise = self.rng.standard_normal(len(w)).tolist()
+            meas = [m + c.noise_radps * n for m, n in zip(meas, noise, strict=True)]
+        lsb = c.quantum_radps
+        if lsb > 0.0:
+            meas = [math.copysign(round(m / lsb), m) * lsb for m in meas]
+        return (WheelTachReading(truth.t_s, np.array(meas)), {"speed_radps": np.array(w)},
+                Status.OK)
 
     def _invalid(self, message: WheelTachReading) -> None:
         return None

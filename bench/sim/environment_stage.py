@@ -12,13 +12,12 @@ Evaluated at each environment instant t_k (period T = rates.environment_period_s
 - the aerodynamic, solar-pressure and residual-dipole torques (held as body torques).
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
-from bench.astro.frames import R_ecef_eci, ecef_to_geodetic, pole_eci
+from bench.astro.frames import R3, R_ecef_eci, ecef_to_geodetic, pole_eci
 from bench.astro.quaternion import q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.environment.atmosphere import ExponentialAtmosphereConfig
@@ -47,11 +46,6 @@ def disturbance_config(env: Environment) -> DisturbanceConfig:
         eclipse=EclipseConfig(model=ShadowModel(env.eclipse_model)))
 
 
-def _R3(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 @dataclass
 class EnvironmentSample:
     t_s: float
@@ -61,6 +55,16 @@ class EnvironmentSample:
     sun_eci_m: np.ndarray
     sunlit: float
     disturbances: DisturbanceTorques | None
+    period_s: float  # to the next instant
+
+    def R_ecef_eci_at(self, t_s: float) -> np.ndarray:
+        """The truth GCRF->ITRS rotation at t_s, advanced from t_k by the Earth rotation angle."""
+        return R3(W_EARTH_ERA_RADPS * (t_s - self.t_s)) @ self.R_ecef_eci
+
+    def b_eci_at(self, t_s: float) -> np.ndarray:
+        """The truth field at t_s, interpolated linearly between t_k and t_k + T."""
+        f = (t_s - self.t_s) / self.period_s
+        return self.b_eci_T + f * (self.b_next_eci_T - self.b_eci_T)
 
 
 class EnvironmentStage:
@@ -93,14 +97,14 @@ class EnvironmentStage:
             epoch = self.epoch.plus_seconds(t_s)
             self._slow_t_s, self._R_slow, self._sun_slow = t_s, R_ecef_eci(epoch), \
                 sun_eci_m(epoch)
-        R = _R3(W_EARTH_ERA_RADPS * (t_s - self._slow_t_s)) @ self._R_slow
+        R = R3(W_EARTH_ERA_RADPS * (t_s - self._slow_t_s)) @ self._R_slow
         sun = self._sun_slow
         T = self.period_s
         r = np.asarray(r_eci_m, dtype=float)
         g = -MU_EARTH_M3PS2 * r / np.linalg.norm(r) ** 3
         r_next = r + np.asarray(v_eci_mps) * T + 0.5 * g * T * T
         b = self._b_eci(R, r)
-        b_next = self._b_eci(_R3(W_EARTH_ERA_RADPS * T) @ R, r_next)
+        b_next = self._b_eci(R3(W_EARTH_ERA_RADPS * T) @ R, r_next)
         dist = None
         if self.any_disturbance:
             _, _, h = ecef_to_geodetic(R @ r)
@@ -109,14 +113,11 @@ class EnvironmentStage:
                                        h, self.pole_eci)
         sunlit = dist.sunlit_fraction if dist is not None else sunlit_fraction(
             r, sun, self.disturbance.eclipse)
-        self.sample = EnvironmentSample(t_s, R, b, b_next, sun, sunlit, dist)
+        self.sample = EnvironmentSample(t_s, R, b, b_next, sun, sunlit, dist, T)
         return self.sample
 
     def R_ecef_eci_at(self, t_s: float) -> np.ndarray:
-        s = self.sample
-        return _R3(W_EARTH_ERA_RADPS * (t_s - s.t_s)) @ s.R_ecef_eci
+        return self.sample.R_ecef_eci_at(t_s)
 
     def b_eci_at(self, t_s: float) -> np.ndarray:
-        s = self.sample
-        f = (t_s - s.t_s) / self.period_s
-        return s.b_eci_T + f * (s.b_next_eci_T - s.b_eci_T)
+        return self.sample.b_eci_at(t_s)

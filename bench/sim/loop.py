@@ -219,11 +219,10 @@ class Simulation:
         truth = Truth(
             t_s=t_s, r_eci_m=p.r_eci_m, v_eci_mps=p.v_eci_mps, q_eci_body=p.q_eci_body,
             w_body_radps=p.w_body_radps, wheel_speed_radps=p.wheel_speed_radps,
-            b_eci_T=env.b_eci_at(t_s), sun_eci_m=env.sample.sun_eci_m,
-            sunlit=env.sample.sunlit,
+            sun_eci_m=env.sample.sun_eci_m, sunlit=env.sample.sunlit,
             r_cubesat_eci_m=p.r_cubesat_eci_m if p.cubesat_id >= 0 else None,
             rod_moment_body_Am2=self.devices.rods.moment_body_Am2,
-            R_ecef_eci=env.R_ecef_eci_at(t_s))
+            environment=env.sample)
         self._truth_cache = (t_s, truth)
         return truth
 
@@ -235,10 +234,10 @@ class Simulation:
         return Truth(
             t_s=t_s, r_eci_m=row[a.T_R:a.T_R + 3], v_eci_mps=row[a.T_V:a.T_V + 3],
             q_eci_body=row[a.T_Q:a.T_Q + 4], w_body_radps=row[a.T_W:a.T_W + 3],
-            wheel_speed_radps=row[a.T_WS:], b_eci_T=env.b_eci_at(t_s),
-            sun_eci_m=env.sample.sun_eci_m, sunlit=env.sample.sunlit,
+            wheel_speed_radps=row[a.T_WS:], sun_eci_m=env.sample.sun_eci_m,
+            sunlit=env.sample.sunlit,
             r_cubesat_eci_m=row[a.T_RC:a.T_RC + 3] if self.plant.cubesat_id >= 0 else None,
-            rod_moment_body_Am2=row[a.T_M:a.T_M + 3], R_ecef_eci=env.R_ecef_eci_at(t_s))
+            rod_moment_body_Am2=row[a.T_M:a.T_M + 3], environment=env.sample)
 
     def _sample_sensors(self, k: int, t_s: float, truth: Truth | None = None) -> None:
         for name, sensor in self.devices.sensors.items():
