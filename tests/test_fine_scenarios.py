@@ -8,6 +8,7 @@ asserts that while the tracker is valid the estimate is well inside it. The Cube
 mode-sequence scenarios are shortened here (full runs: `bench check`).
 """
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +62,21 @@ def test_sun_exclusion_holds_and_pointing_resumes():
     assert not _failed(result), _failed(result)
     keep_out = [msg for _, name, msg in result.events if name == "guidance"]
     assert "sun_keep_out on" in keep_out and "sun_keep_out off" in keep_out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [61, 64])
+def test_sun_exclusion_holds_under_other_seeds(seed):
+    """ADC-5 (the true sun angle to the imagers >= 15 deg) with the noise seeds on which the
+    guidance without its braking before the cone let the Sun to 6.5 and 4.1 deg
+    (bench/fsw/guidance/guidance.py, step 4). Over seeds 59-74 ADC-5 passes on all 16
+    (16.0-19.0 deg); pointing after the second crossing fails on 2 of them (docs/fsw.md)."""
+    path = SCENARIOS / "fine_sun_exclusion_v1.toml"
+    s = load_scenario(path)
+    s = replace(s, scenario=replace(s.scenario, seed=seed))
+    result = Simulation(s, str(path)).run()
+    adc5 = [c for c in result.checks if c.requirement == "ADC-5"]
+    assert adc5 and all(c.status == "passed" for c in adc5), adc5
 
 
 @pytest.mark.slow

@@ -231,6 +231,39 @@ def test_a_slew_across_the_sun_slides_round_the_cone():
     assert np.linalg.norm(q_to_rotvec(q_mul(q_conj(q_goal), out.q_eci_cmd))) < 1e-3
 
 
+
+def test_a_slew_at_the_cone_brakes_so_that_it_can_stop_on_the_edge():
+    """A slew across the Sun about the axis normal to both boresights, so at the full rate
+    straight towards it: the commanded boresight's approach to the Sun never outruns what
+    braking at the slew acceleration α can stop on the cone's edge, ``dθ/dt ≥ −√(2 α (θ −
+    κ))`` (plus one step's acceleration), and once on the edge its commanded rate carries
+    (almost) no approach, < 1 % of the slew rate. Before, the command reached the edge at
+    the full rate and was stopped there by the final keep-out projection alone, a jump the
+    spacecraft overshot by up to 16 deg (fine_sun_exclusion_v1, seeds 61 and 64: the Sun
+    6.5 and 4.1 deg from the boresight); this test fails on that design."""
+    sun = np.array([1.0, 0.0, 0.0])
+    geo = _geometry(sun)
+    q_start = q_from_rotvec(_rotvec_z_to(np.array([0.5, -math.sqrt(0.75), 0.0])))  # -60 deg
+    q_goal = q_mul(q_from_rotvec([0.0, 0.0, 100 * DEG]), q_start)  # about ECI z: via the Sun
+    c = GuidanceConfig()
+    g = Guidance(c, PointingTarget.parse("inertial", {"q_eci_body": list(q_goal)}))
+    theta_prev, fastest = None, 0.0
+    for k in range(600):
+        out = g.step(float(k), 1.0, q_start, geo)
+        b = q_rotate(out.q_eci_cmd, Z)
+        theta = _angle(b, sun)
+        if theta_prev is not None:
+            approach = theta_prev - theta
+            fastest = max(fastest, approach)
+            brake = math.sqrt(2 * c.slew_accel_radps2 * max(0.0, theta_prev - c.keep_out_rad))
+            assert approach <= brake + 1.05 * c.slew_accel_radps2 + 1e-9, k
+        if theta < c.keep_out_rad + 1e-6:  # on the edge: the rate runs along it
+            u = sun - float(b @ sun) * b
+            u = u / np.linalg.norm(u)
+            assert float(np.cross(out.w_cmd_eci_radps, b) @ u) < 0.01 * c.slew_rate_radps, k
+        theta_prev = theta
+    assert fastest > 0.9 * c.slew_rate_radps  # it did cruise towards the Sun
+
 def _rotvec_z_to(u):
     """Rotation vector taking +z to the unit vector u (about z × u)."""
     axis = np.cross(Z, u)

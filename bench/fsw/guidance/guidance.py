@@ -1,6 +1,7 @@
 """Attitude guidance of the fine ADCS: the commanded attitude, rate and acceleration each cycle.
 
     target (targets.py) → sun exclusion → slew limiter (slew.py) → slide round the cone
+    → acceleration limit → braking before the cone
 
 1. The target's attitude at t and t + T from the onboard geometry (position, Sun, line of
    sight), each pushed out of the imagers' sun keep-out cone (sun_exclusion.py) when it lies
@@ -12,8 +13,15 @@
 3. If the limiter's next step would take the boresight into the cone (its eigen-axis path
    cuts across it), the command instead turns about the Sun direction — the boresight slides
    along the cone's edge at the slew rate — the way round that brings it closer to the
-   target, until the direct path is clear. So the commanded boresight never enters the cone
-   and never jumps; the final keep-out projection only matters at the first cycle.
+   target, until the direct path is clear.
+4. A rate change the wheels cannot give within a cycle is approached at the acceleration
+   limit, and the part of the rate that turns the boresight towards the Sun is capped at
+   what braking at the slew acceleration α can stop on the cone's edge, √(2 α (θ − κ))
+   (`_brake_before_cone`): a slew or a slide that starts close to the cone at full rate
+   brakes in time. So the commanded boresight never enters the cone and never jumps; the
+   final keep-out projection only matters at the first cycle. Without the cap the command
+   reached the edge at full rate, the projection stopped it there in one cycle, and the
+   spacecraft overshot into the cone (fine_sun_exclusion_v1 seeds 61, 64: 6.5 and 4.1 deg).
 
 Independent monitor (ADC-5.1): the sun sensor on the nadir face, beside the imagers, reads the
 cosine of the Sun's angle to the boresight plus the Earth's albedo. The guidance subtracts the
@@ -86,6 +94,7 @@ class Guidance:
         self.clear_since: float | None = None
         self._readings: deque = deque(maxlen=config.alarm_samples)
         self._slide_sign = 0
+        self._braking = False  # the last command's rate was capped (`_brake_before_cone`)
 
     def command(self, target: PointingTarget) -> None:
         self.target = target
@@ -146,6 +155,25 @@ class Guidance:
         q = q_mul(q_from_axis_angle(sun, angle), self.q_cmd)
         return q, (angle / dt_s) * sun
 
+    def _brake_before_cone(self, q: np.ndarray, w: np.ndarray, sun: np.ndarray
+                           ) -> np.ndarray | None:
+        """``w`` with the part that turns the boresight of ``q`` towards the Sun capped so
+        that braking at the slew acceleration α stops it on the keep-out cone's edge
+        (approach speed ≤ √(2 α (θ − κ)), θ its angle to the Sun), or None if within."""
+        b = q_rotate(q, BORESIGHT_BODY)
+        cos_t = float(b @ sun)
+        towards = sun - cos_t * b  # tangent to the sphere, from the boresight to the Sun
+        n = float(np.linalg.norm(towards))
+        if n < 1e-9:
+            return None
+        u = towards / n
+        approach = float(cross3(w, b) @ u)
+        theta = math.acos(min(1.0, max(-1.0, cos_t)))
+        allowed = math.sqrt(2.0 * self.c.slew_accel_radps2 * max(0.0, theta - self.c.keep_out_rad))
+        if approach <= allowed:
+            return None
+        return w - (approach - allowed) * cross3(b, u)
+
     def step(self, t_s: float, dt_s: float, q_eci_est: np.ndarray, geometry: Geometry
              ) -> GuidanceOutput:
         q0, excl = self._target_at(t_s, geometry)
@@ -163,6 +191,9 @@ class Guidance:
         elif self._q_tgt_prev is not None and float(np.linalg.norm(q_to_rotvec(
                 q_mul(q_conj(self._q_tgt_prev), q0)))) > 2.0 * self.c.slew_rate_radps * dt_s:
             self.limiter.reset(self.q_cmd, q0)
+        if self._braking:  # last cycle's rate was capped: go on from where it takes us
+            self.limiter.reset(q_mul(q_from_rotvec(self.w_cmd * dt_s), self.q_cmd), q0,
+                               keep_speed=True)
         self._q_tgt_prev = q0
         q, w, wdot = self.limiter.step(q0, w_tgt_eci, dt_s)
         sun = geometry(t_s)[2]
@@ -186,6 +217,11 @@ class Guidance:
                 w = self.w_cmd + dw * (lim / n)
                 wdot = (w - self.w_cmd) / dt_s
                 self.limiter.reset(q, q0, keep_speed=True)
+        w_capped = self._brake_before_cone(q, w, sun)
+        self._braking = w_capped is not None
+        if self._braking:
+            wdot = wdot + (w_capped - w) / dt_s
+            w = w_capped
         q, excl2, _ = exclude_sun(q, BORESIGHT_BODY, sun, self.c.keep_out_rad, self._push)
         self.q_cmd, self.w_cmd = q, w
         return GuidanceOutput(q, w, wdot, self.limiter.slewing or sliding,
