@@ -25,9 +25,7 @@ class Truth:
 
     _FIELDS = ("t_s", "r_eci_m", "v_eci_mps", "q_eci_body", "w_body_radps", "wheel_speed_radps",
                "sun_eci_m", "sunlit", "r_cubesat_eci_m", "rod_moment_body_Am2")
-    __slots__ = ("t_s", "r_eci_m", "v_eci_mps", "q_eci_body", "w_body_radps",
-                 "wheel_speed_radps", "sun_eci_m", "sunlit", "r_cubesat_eci_m",
-                 "rod_moment_body_Am2", "_b_eci_T", "_R_ecef_eci", "_environment")
+    __slots__ = (*_FIELDS, "_b_eci_T", "_R_ecef_eci", "_environment")
 
     def __init__(self, *, t_s: float, r_eci_m: np.ndarray, v_eci_mps: np.ndarray,
                  q_eci_body: np.ndarray, w_body_radps: np.ndarray,
