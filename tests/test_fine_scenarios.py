@@ -65,18 +65,20 @@ def test_sun_exclusion_holds_and_pointing_resumes():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [61, 64])
+@pytest.mark.parametrize("seed", [61, 64, 73, 74])
 def test_sun_exclusion_holds_under_other_seeds(seed):
-    """ADC-5 (the true sun angle to the imagers >= 15 deg) with the noise seeds on which the
-    guidance without its braking before the cone let the Sun to 6.5 and 4.1 deg
-    (bench/fsw/guidance/guidance.py, step 4). Over seeds 59-74 ADC-5 passes on all 16
-    (16.0-19.0 deg); pointing after the second crossing fails on 2 of them (docs/fsw.md)."""
+    """ADC-5 (the true sun angle to the imagers >= 15 deg) and ADC-4 (pointing in the three
+    windows) with noise seeds the guidance used to fail: 61 and 64 let the Sun to 6.5 and
+    4.1 deg before the braking before the cone, 73 and 74 lagged the slide along the edge
+    into a sun-sensor alarm before the slide was decided on the limiter's next step
+    (bench/fsw/guidance/guidance.py, steps 3 and 4). Over seeds 59-74 both pass on all 16;
+    ADC-4.2 fails on 2 (docs/fsw.md) and is not asserted here."""
     path = SCENARIOS / "fine_sun_exclusion_v1.toml"
     s = load_scenario(path)
     s = replace(s, scenario=replace(s.scenario, seed=seed))
     result = Simulation(s, str(path)).run()
-    adc5 = [c for c in result.checks if c.requirement == "ADC-5"]
-    assert adc5 and all(c.status == "passed" for c in adc5), adc5
+    checks = [c for c in result.checks if c.requirement in ("ADC-5", "ADC-4")]
+    assert len(checks) == 4 and all(c.status == "passed" for c in checks), checks
 
 
 @pytest.mark.slow

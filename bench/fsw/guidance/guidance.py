@@ -13,7 +13,11 @@
 3. If the limiter's next step would take the boresight into the cone (its eigen-axis path
    cuts across it), the command instead turns about the Sun direction — the boresight slides
    along the cone's edge at the slew rate — the way round that brings it closer to the
-   target, until the direct path is clear.
+   target, until the direct path is clear. The test is on where the step goes (the limiter's
+   command advanced by its rate): tested on the command itself, which sits on the edge, the
+   slide and the direct path took turns every cycle, the rate changed at the acceleration
+   limit each time, and the spacecraft lagged the edge by 4.5 deg towards the Sun
+   (fine_sun_exclusion_v1 seeds 73, 74).
 4. A rate change the wheels cannot give within a cycle is approached at the acceleration
    limit, and the part of the rate that turns the boresight towards the Sun is capped at
    what braking at the slew acceleration α can stop on the cone's edge, √(2 α (θ − κ))
@@ -197,7 +201,8 @@ class Guidance:
         self._q_tgt_prev = q0
         q, w, wdot = self.limiter.step(q0, w_tgt_eci, dt_s)
         sun = geometry(t_s)[2]
-        sliding = self.q_cmd is not None and self._inside(q, sun) and \
+        q_next = q_mul(q_from_rotvec(w * dt_s), q)  # where the limiter's step takes it
+        sliding = self.q_cmd is not None and self._inside(q_next, sun) and \
             not self._inside(self.q_cmd, sun, tol=1e-6)  # on the edge counts as outside
         if sliding:
             q, w = self._slide(q0, sun, dt_s)
