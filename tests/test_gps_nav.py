@@ -1,5 +1,5 @@
 """The onboard GPS navigator (bench/fsw/navigation/gps_nav.py): its compiled propagation equals
-the numpy implementation it replaced, and its Earth-model cache the frames functions.
+the numpy implementation it replaced, and its onboard Earth models the frames functions.
 
 Reference: `propagate_state` of gps_nav.py as of commit 95b8806, kept verbatim below (only as
 this test's reference).
@@ -77,18 +77,43 @@ def test_propagation_equals_the_numpy_implementation(seed):
         assert none is None and np.array_equal(r2, r1) and np.array_equal(v2, v1)
 
 
-@pytest.mark.parametrize("frame", ["gmst", "iau2006"])
-def test_earth_model_cache_equals_the_frames_functions(frame):
-    """The navigator's cached onboard Earth model gives what `frames` gives at that instant,
+def test_gmst_earth_model_cache_equals_the_frames_functions():
+    """The navigator's cached GMST Earth model gives what `frames` gives at that instant,
     bit for bit, whether or not the instant is cached."""
     epoch = Epoch.from_iso("2026-03-20T12:00:00Z")
-    nav = GpsNavigator(GpsNavConfig(frame=frame), epoch)
-    to_ecef, to_eci = (eci_to_ecef_gmst, ecef_to_eci_gmst) if frame == "gmst" else \
-        (eci_to_ecef, ecef_to_eci)
+    nav = GpsNavigator(GpsNavConfig(frame="gmst"), epoch)
     r, v = np.array([6.9e6, -1.2e5, 3.0e5]), np.array([10.0, 4500.0, 6000.0])
     for t in (0.0, 1.0, 0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 1.0):
         e = epoch.plus_seconds(t)
-        for got, want in zip(nav.to_ecef(t, r, v), to_ecef(e, r, v), strict=True):
+        for got, want in zip(nav.to_ecef(t, r, v), eci_to_ecef_gmst(e, r, v), strict=True):
             assert np.array_equal(got, want)
-        for got, want in zip(nav._to_eci(t, r, v), to_eci(e, r, v), strict=True):
+        for got, want in zip(nav._to_eci(t, r, v), ecef_to_eci_gmst(e, r, v), strict=True):
             assert np.array_equal(got, want)
+
+
+def test_iau2006_earth_model_between_full_evaluations():
+    """The "iau2006" model, ERFA c2t06a in full at whole minutes and turned at the Earth
+    rotation angle's rate in between (gps_nav.IAU_HOLD_S), against c2t06a at every instant
+    (`frames.eci_to_ecef` / `ecef_to_eci`): within 4e-10 rad over three days, the motion of
+    the celestial pole in a minute (IAU 2006 precession 50.3"/yr; the 2000A nutation's
+    13.7 d and 183 d terms lead), 3 mm at the orbit's radius and 3 µm/s in velocity.
+    Measured: 3.35e-10 rad; holding 600 s instead gives 3.3e-9 and fails. The instants go
+    back and forth, as a cycle asks; the two directions invert each other."""
+    epoch = Epoch.from_iso("2026-03-20T12:00:00Z")
+    nav = GpsNavigator(GpsNavConfig(frame="iau2006"), epoch)
+    r, v = np.array([6.9e6, -1.2e5, 3.0e5]), np.array([10.0, 4500.0, 6000.0])
+    bound = 4e-10
+    times = [0.0, 1.0, 0.0, 59.999, 61.0, 5.0, 130.0, 119.5]
+    times += [t0 + dt for t0 in np.arange(0.0, 3 * 86400.0, 613.0) for dt in (0.0, 59.999)]
+    for t in times:
+        e = epoch.plus_seconds(t)
+        r_ecef, v_ecef = nav.to_ecef(t, r, v)
+        r_full, v_full = eci_to_ecef(e, r, v)
+        assert np.linalg.norm(r_ecef - r_full) < bound * np.linalg.norm(r), t
+        assert np.linalg.norm(v_ecef - v_full) < bound * np.linalg.norm(v) + 1e-12, t
+        r_back, v_back = nav._to_eci(t, r_ecef, v_ecef)
+        assert np.linalg.norm(r_back - r) < 1e-8 and np.linalg.norm(v_back - v) < 1e-11
+        r_eci, v_eci = nav._to_eci(t, r, v)  # r, v read as ECEF
+        r_full, v_full = ecef_to_eci(e, r, v)
+        assert np.linalg.norm(r_eci - r_full) < bound * np.linalg.norm(r), t
+        assert np.linalg.norm(v_eci - v_full) < bound * np.linalg.norm(v) + 1e-12, t

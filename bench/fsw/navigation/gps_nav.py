@@ -2,19 +2,22 @@
 
 The onboard inertial frame is the flight software's own: ECEF fixes are rotated with its
 onboard Earth model (`frame`: the paper's GMST-only rotation, Eqs 41-43 corrected, or
-IAU 2006/2000A precession-nutation). Between fixes the state is propagated with two-body + J2
-(paper Eq. 40 corrected, Vallado Eq. 8-30) by RK4; the covariance with the linearised
-two-body dynamics F = [[0, I], [G, 0]], G = mu/r^3 (3 r_hat r_hat^T - I), plus white
-acceleration process noise. A fix updates the full state (position and velocity).
+IAU 2006/2000A precession-nutation, evaluated in full once a minute and turned at the Earth
+rotation angle's rate in between: `IAU_HOLD_S`). Between fixes the state is propagated with
+two-body + J2 (paper Eq. 40 corrected, Vallado Eq. 8-30) by RK4; the covariance with the
+linearised two-body dynamics F = [[0, I], [G, 0]], G = mu/r^3 (3 r_hat r_hat^T - I), plus
+white acceleration process noise. A fix updates the full state (position and velocity).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
+from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_ERA_RADPS
 from bench.astro.frames import (
+    R3,
     R_ecef_eci,
     R_ecef_eci_gmst,
     from_rotating,
@@ -23,6 +26,14 @@ from bench.astro.frames import (
     w_ecef_eci_radps,
 )
 from bench.astro.time import Epoch
+
+# The "iau2006" Earth model (ERFA c2t06a: ~50 µs when hot, ~200 µs in the loop, where its
+# nutation series falls out of the caches between fixes) in full at whole multiples of this,
+# and in between R(t) = R3(ω_ERA (t − t_k)) R(t_k), its rotation about the pole at the Earth
+# rotation angle's rate: precession-nutation turns it by < 4e-10 rad in a minute
+# (tests/test_gps_nav.py), 3 mm at the orbit's radius. The truth's environment stage and the
+# onboard field model do the same. The GMST model, a polynomial, is evaluated at each instant.
+IAU_HOLD_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -116,6 +127,7 @@ class GpsNavigator:
         self.P = np.eye(6)
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # state_at since the fix
         self._earth_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._iau_full: tuple[int, np.ndarray] | None = None  # (k, c2t06a at k IAU_HOLD_S)
 
     @property
     def initialised(self) -> bool:
@@ -123,17 +135,25 @@ class GpsNavigator:
 
     def _earth(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """The onboard Earth model at t_s: (R_ecef_eci, Earth rate in ECEF), the paper's
-        GMST rotation (`frames.R_ecef_eci_gmst`) or IAU 2006/2000A (`frames.R_ecef_eci`,
-        ~150 µs). Kept for the last few instants: a cycle asks for the same whole seconds
-        several times (its fix, the fine filter's grid before and after the update)."""
+        GMST rotation (`frames.R_ecef_eci_gmst`) or IAU 2006/2000A (`_iau2006`). Kept for
+        the last few instants: a cycle asks for the same whole seconds several times (its
+        fix, the fine filter's grid before and after the update)."""
         hit = self._earth_cache.get(t_s)
         if hit is None:
             if len(self._earth_cache) > 4:
                 self._earth_cache.clear()
-            e = self.epoch.plus_seconds(t_s)
-            hit = self._earth_cache[t_s] = (R_ecef_eci_gmst(e), w_ecef_eci_gmst_radps) \
-                if self.config.frame == "gmst" else (R_ecef_eci(e), w_ecef_eci_radps)
+            hit = self._earth_cache[t_s] = \
+                (R_ecef_eci_gmst(self.epoch.plus_seconds(t_s)), w_ecef_eci_gmst_radps) \
+                if self.config.frame == "gmst" else (self._iau2006(t_s), w_ecef_eci_radps)
         return hit
+
+    def _iau2006(self, t_s: float) -> np.ndarray:
+        """`frames.R_ecef_eci` at t_k, the last whole multiple of IAU_HOLD_S, turned to t_s
+        at the Earth rotation angle's rate: R3(ω_ERA (t_s − t_k)) R(t_k)."""
+        k = math.floor(t_s / IAU_HOLD_S)
+        if self._iau_full is None or self._iau_full[0] != k:
+            self._iau_full = (k, R_ecef_eci(self.epoch.plus_seconds(k * IAU_HOLD_S)))
+        return R3(W_EARTH_ERA_RADPS * (t_s - k * IAU_HOLD_S)) @ self._iau_full[1]
 
     def _to_eci(self, t_s, r_ecef, v_ecef):
         return from_rotating(*self._earth(t_s), r_ecef, v_ecef)
