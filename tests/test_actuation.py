@@ -1,7 +1,8 @@
 """The compiled per-step actuation (bench/sim/actuation.py) against the same zero-order-hold
-scheme written with the device models and `Plant.step` (the loop's per-step path before it was
-compiled): equal bit for bit, including the rods' switch-off inside an interval, a re-centring
-of the co-moving frame and an unpowered wheel. The reference's physics (rod law, wheel laws,
+scheme written with the device models and `Plant.step` (`Actuation._advance_python`, the
+loop's per-step path before it was compiled, kept for a seized wheel): equal bit for bit,
+state and recorded truth, including the rods' switch-off inside an interval, a re-centring of
+the co-moving frame and an unpowered wheel. The reference's physics (rod law, wheel laws,
 m x B) is tested against closed forms in tests/test_hardware.py and test_wheel_kernel.py.
 And the loop that samples the sensors between its stops from the recorded truth against one
 that stops at every sensor instant."""
@@ -11,7 +12,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench.astro.quaternion import q_conj, q_rotate
 from bench.hardware.torque_rods import TorqueRodConfig
 from bench.scenario.loader import load_scenario
 from bench.sim import actuation
@@ -19,20 +19,6 @@ from bench.sim.loop import Schedule, Simulation
 from bench.sim.plant import REBASE_STEPS
 
 SCENARIO = "scenarios/fine_nadir_v1.toml"
-
-
-def python_steps(sim: Simulation, k0: int, k1: int, rod_off_step: int | None) -> None:
-    p, rods, wheels, env = sim.plant, sim.devices.rods, sim.devices.wheels, sim.env_stage
-    dt = sim.s.time.physics_step_s
-    for k in range(k0, k1):
-        if k == rod_off_step:
-            rods.command(np.zeros(3))
-        m_mean = rods.mean_moment_over(dt)
-        rods.advance(dt)
-        b_body = q_rotate(q_conj(p.q_eci_body), env.b_eci_at((k + 0.5) * dt))
-        p.set_rod_torque(rods.torque_body_Nm(b_body, m_mean))
-        p.set_wheel_torque(wheels.hinge_torque_Nm(p.wheel_speed_radps))
-        p.step(1)
 
 
 def flown(tau_s: float) -> Simulation:
@@ -60,7 +46,9 @@ def test_compiled_steps_equal_the_python_scheme(tau_s):
     starts = np.zeros(n, dtype=bool)
     starts[0] = True  # one inter-instant interval: torques per step throughout
     tape = a._actuation.advance(k0, k0 + n, starts, off, a.env_stage)
-    python_steps(b, k0, k0 + n, off)
+    tape_python = np.zeros_like(tape)
+    b._actuation._advance_python(k0, k0 + n, off, b.env_stage, tape_python)
+    assert np.array_equal(tape, tape_python)
     pa, pb = a.plant, b.plant
     for name in ("qpos", "qvel", "ctrl", "qacc"):
         assert np.array_equal(getattr(pa.data, name), getattr(pb.data, name)), name

@@ -24,7 +24,7 @@ stops from it). In Python the same per-step work cost ~50 us a step against MuJo
 the same passive-force callback and timer as `mujoco.mj_step`); it is resolved by name, so
 the kernel is cached on disk like the others. tests/test_actuation.py checks the compiled
 steps against the same scheme written with the device models and `Plant.step`, bit for bit.
-With a seized wheel the steps run in Python instead (`Actuation._advance_seized`): its lock
+With a seized wheel the steps run in Python instead (`Actuation._advance_python`): its lock
 needs MuJoCo's mass matrix.
 """
 
@@ -227,7 +227,7 @@ class Actuation:
             self._tape = np.zeros((n, self._tape.shape[1]))
         tape = self._tape[:n]
         if self.wheels.any_stuck:
-            self._advance_seized(k0, k1, rod_off_step, env, tape)
+            self._advance_python(k0, k1, rod_off_step, env, tape)
             return tape
         rods, wheels, rod, field = self.rods, self.wheels, self._rod, self._field
         rod[R_M:R_M + 3] = rods.moment_body_Am2
@@ -248,10 +248,12 @@ class Actuation:
         rods.set_moment(rod[R_M:R_M + 3])
         return tape
 
-    def _advance_seized(self, k0: int, k1: int, rod_off_step: int | None,
+    def _advance_python(self, k0: int, k1: int, rod_off_step: int | None,
                         env: EnvironmentStage, tape: np.ndarray) -> None:
-        """With a seized wheel, in Python: its hinge is locked after every step's torques
-        (`Plant.lock_wheel`, which needs MuJoCo's mass matrix)."""
+        """The same steps in Python with the device models and `Plant.step`, a seized
+        wheel's hinge locked after every step's torques (`Plant.lock_wheel`, which needs
+        MuJoCo's mass matrix): the path with a seized wheel, and the compiled path's
+        reference (tests/test_actuation.py)."""
         p, rods, wheels, dt = self.plant, self.rods, self.wheels, self.dt_s
         for k in range(k0, k1):
             if k == rod_off_step:
