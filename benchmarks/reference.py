@@ -110,7 +110,7 @@ def _r3_times(angle, W, base, out):
 
 @njit(cache=True)
 def _b_eci(coef, dt_yr, nmax, R, x, y, z):
-    """R^T B_ecef(R r), tesla: EnvironmentStage._b_eci."""
+    """R^T B_ecef(R r), tesla: the field of `environment_stage._rotation_and_field`."""
     xe = R[0] * x + R[1] * y + R[2] * z
     ye = R[3] * x + R[4] * y + R[5] * z
     ze = R[6] * x + R[7] * y + R[8] * z

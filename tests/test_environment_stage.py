@@ -5,13 +5,16 @@ References: ERFA c2t06a (SOFA) for the Earth orientation; the WMM2025 field eval
 at the spacecraft's position (bench.geomag, itself tested against NOAA's tables) for the
 interpolation; m x B for the rods (Wertz §19.1)."""
 
+import math
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from bench.astro.constants import MU_EARTH_M3PS2
+from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.elements import ClassicalElements, coe_to_rv
-from bench.astro.frames import R_ecef_eci
+from bench.astro.frames import R3, R_ecef_eci, ecef_to_geodetic
 from bench.astro.time import Epoch
+from bench.environment.atmosphere import BANDS_SI
 from bench.scenario.schema import Environment
 from bench.sim.environment_stage import SLOW_PERIOD_S, EnvironmentStage
 
@@ -57,3 +60,39 @@ def test_field_interpolation_stays_within_1_nT_along_a_leo_orbit():
         exact = R.T @ stage.field_year.b_ecef_T(R @ rs[i])
         worst = max(worst, float(np.linalg.norm(stage.b_eci_at(ti) - exact)))
     assert worst < 1e-9, f"{worst * 1e9:.3f} nT"  # measured 2026-12-13: see docs/performance.md
+
+
+def test_update_equals_its_numpy_definition_bit_for_bit():
+    """The compiled arithmetic of `update` against the numpy expressions it replaced, for the
+    spherical-harmonic and the dipole field models, over a minute of 1 s instants: the Earth
+    rotation, the field now and at t + T, and the disturbance inputs must be identical (a
+    round-off difference would move every closed-loop figure)."""
+    for field_model in ("WMM2025", "dipole"):
+        env = Environment(field_model=field_model)
+        stage = EnvironmentStage(env, EPOCH, 1.0)
+        r0, v0 = coe_to_rv(ClassicalElements(6878137.0, 0.001, 0.9, 0.1, 0.2, 0.3))
+        for k in range(61):
+            t = float(k)
+            r = r0 + v0 * t
+            s = stage.update(t, r, v0, [0.5, 0.5, -0.5, 0.5])
+            R = R3(W_EARTH_ERA_RADPS * (t - stage._slow_t_s)) @ stage._R_slow
+            g = -MU_EARTH_M3PS2 * r / np.linalg.norm(r) ** 3
+            r_next = r + v0 * 1.0 + 0.5 * g * 1.0 * 1.0
+            fy = stage.field_year
+            b = R.T @ fy.b_ecef_T(R @ r)
+            R_next = R3(W_EARTH_ERA_RADPS * 1.0) @ R
+            b_next = R_next.T @ fy.b_ecef_T(R_next @ r_next)
+            assert np.array_equal(s.R_ecef_eci, R)
+            assert np.array_equal(s.b_eci_T, b) and np.array_equal(s.b_next_eci_T, b_next)
+            assert s.disturbances.rho_kgpm3 > 0.0  # the height came from R r
+            h = ecef_to_geodetic(R @ r)[2]
+            assert s.disturbances.rho_kgpm3 == stage.disturbance.atmosphere.density_scale * \
+                _density_ref(h)
+
+
+def _density_ref(h):
+    i = len(BANDS_SI) - 1
+    while BANDS_SI[i][0] > h:
+        i -= 1
+    h0, rho0, H = BANDS_SI[i]
+    return rho0 * math.exp(-(h - h0) / H)

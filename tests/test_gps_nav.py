@@ -77,6 +77,36 @@ def test_propagation_equals_the_numpy_implementation(seed):
         assert none is None and np.array_equal(r2, r1) and np.array_equal(v2, v1)
 
 
+def test_fix_update_equals_the_numpy_expressions_bit_for_bit():
+    """The compiled update (`_fuse`) against the textbook EKF update in numpy, over a run of
+    60 fixes at 1 s with noisy fixes: every state and covariance equal bit for bit (the
+    products are the same BLAS calls; the inverse is numpy's in both)."""
+    epoch = Epoch.from_iso("2026-03-20T12:00:00Z")
+    config = GpsNavConfig()
+    nav = GpsNavigator(config, epoch)
+    R = np.diag([config.sigma_pos_m**2] * 3 + [config.sigma_vel_mps**2] * 3)
+    rng = np.random.default_rng(7)
+    r, v = np.array([6.9e6, -1.2e5, 3.0e5]), np.array([10.0, 4500.0, 6000.0])
+    x_ref = P_ref = None
+    for k in range(60):
+        r, v, _ = propagate_state(r, v, None, 1.0 if k else 0.0, config)
+        r_f, v_f = eci_to_ecef_gmst(epoch.plus_seconds(float(k)), r, v)
+        r_f, v_f = r_f + 3.0 * rng.normal(size=3), v_f + 0.01 * rng.normal(size=3)
+        nav.update(float(k), r_f, v_f)
+        z = np.concatenate(ecef_to_eci_gmst(epoch.plus_seconds(float(k)), r_f, v_f))
+        if x_ref is None:
+            x_ref, P_ref = z, R.copy()
+        else:
+            rp, vp, Pp = propagate_state(x_ref[:3], x_ref[3:], P_ref, 1.0, config)
+            K = Pp @ np.linalg.inv(Pp + R)
+            x = np.concatenate([rp, vp])
+            x_ref = x + K @ (z - x)
+            I_K = np.eye(6) - K
+            P_ref = I_K @ Pp @ I_K.T + K @ R @ K.T
+        assert np.array_equal(np.concatenate([nav.r_eci_m, nav.v_eci_mps]), x_ref)
+        assert np.array_equal(nav.P, P_ref)
+
+
 def test_gmst_earth_model_cache_equals_the_frames_functions():
     """The navigator's cached GMST Earth model gives what `frames` gives at that instant,
     bit for bit, whether or not the instant is cached."""

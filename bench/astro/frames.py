@@ -16,7 +16,7 @@ import numpy as np
 
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
 from bench.astro.gmst import gmst_paper_rad
-from bench.astro.time import Epoch
+from bench.astro.time import Epoch, erfa_call
 from bench.astro.vector import cross3
 
 # Angular velocity of the ITRS relative to the GCRS, in ITRS (ECEF) components, rad/s: the
@@ -134,7 +134,7 @@ def ecef_to_geodetic(r_ecef_m) -> tuple[float, float, float]:
     SOFA ``iauGc2gde`` (Fukushima 2006 closed form; exact to < 1 nm, finite at the poles
     and at the centre). Compare Vallado 4th ed. Algorithm 12.
     """
-    elong, phi, height = erfa.gc2gd(1, np.asarray(r_ecef_m, dtype=float))
+    elong, phi, height = erfa_call("gc2gd", 1, np.asarray(r_ecef_m, dtype=float))
     return float(phi), float(elong), float(height)
 
 

@@ -20,6 +20,9 @@ The altitude is the height above the WGS-84 ellipsoid (``frames.ecef_to_geodetic
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 # Vallado 4th ed. Table 8-4: base altitude h0 (km), nominal density ρ0 (kg/m^3), scale
 # height H (km). Data in the table's own units; converted to SI once, below.
 _TABLE_8_4_KM = (
@@ -80,8 +83,19 @@ def density_kgpm3(h_m: float, config: ExponentialAtmosphereConfig = DEFAULT_ATMO
     h = float(h_m)
     if not (h >= 0.0 and math.isfinite(h)):
         raise ValueError(f"altitude must be finite and >= 0 m, got {h_m!r}")
-    i = len(BANDS_SI) - 1
-    while BANDS_SI[i][0] > h:
+    return band_density(h, config.density_scale, BANDS_ARRAY)
+
+
+# BANDS_SI as a (bands, 3) array for the compiled evaluation.
+BANDS_ARRAY = np.array(BANDS_SI)
+BANDS_ARRAY.flags.writeable = False
+
+
+@njit(cache=True)
+def band_density(h, density_scale, bands):
+    """``density_scale ρ0 exp(-(h - h0)/H)`` in the band of ``bands`` (rows h0, ρ0, H,
+    ascending) that holds h >= 0 (the last band above its base); compiled."""
+    i = bands.shape[0] - 1
+    while bands[i, 0] > h:
         i -= 1
-    h0, rho0, H = BANDS_SI[i]
-    return config.density_scale * rho0 * math.exp(-(h - h0) / H)
+    return density_scale * bands[i, 1] * math.exp(-(h - bands[i, 0]) / bands[i, 2])

@@ -38,20 +38,29 @@ follow the attitude inside the period (DESIGN §4). At the bench's ≤ 0.5 deg/s
 1-10 Hz environment rates the attitude moves ≤ 0.5 deg per hold.
 """
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.quaternion import q_to_R
 from bench.astro.vector import floats
 from bench.environment.atmosphere import (
+    BANDS_ARRAY,
     DEFAULT_ATMOSPHERE,
     ExponentialAtmosphereConfig,
-    density_kgpm3,
+    band_density,
 )
-from bench.environment.eclipse import DEFAULT_ECLIPSE, EclipseConfig, sunlit_fraction
+from bench.environment.eclipse import (
+    DEFAULT_ECLIPSE,
+    EclipseConfig,
+    shadow_kernel_args,
+    sunlit_fraction,
+    sunlit_fraction_of,
+)
 from bench.environment.sun import AU_M
 
 # Solar radiation pressure at 1 AU, N/m^2 (Montenbruck & Gill 2000 §3.4.1: 4.56e-6;
@@ -192,25 +201,37 @@ def aero_wrench_body(facets, v_rel_body_mps, rho_kgpm3: float, cd: float = CD_DE
     """Aerodynamic force (N) and torque about the CoM (N m), body axes; see the module
     docstring. ``v_rel_body_mps``: spacecraft velocity relative to the air, body axes."""
     vx, vy, vz = _triple(v_rel_body_mps, "v_rel_body_mps")
+    return _aero_wrench(*facet_arrays(facets)[:3], vx, vy, vz, float(rho_kgpm3), float(cd))
+
+
+@njit(cache=True)
+def _aero_wrench(normals, areas, centres, vx, vy, vz, rho, cd):
+    """`aero_wrench_body` on the facets as arrays (`facet_arrays`), compiled."""
+    F = np.zeros(3)
+    T = np.zeros(3)
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-    F = [0.0, 0.0, 0.0]
-    T = [0.0, 0.0, 0.0]
-    if speed == 0.0 or rho_kgpm3 == 0.0:
-        return np.array(F), np.array(T)
-    u = (vx / speed, vy / speed, vz / speed)
-    q_dyn = 0.5 * float(rho_kgpm3) * float(cd) * speed * speed
-    for f in facets:
-        n = f.normal_body
-        cos_t = n[0] * u[0] + n[1] * u[1] + n[2] * u[2]
+    if speed == 0.0 or rho == 0.0:
+        return F, T
+    u0, u1, u2 = vx / speed, vy / speed, vz / speed
+    q_dyn = 0.5 * rho * cd * speed * speed
+    for i in range(areas.shape[0]):
+        cos_t = normals[i, 0] * u0 + normals[i, 1] * u1 + normals[i, 2] * u2
         if cos_t <= 0.0:
             continue  # facing away from the flow
-        s = -q_dyn * f.area_m2 * cos_t
-        Fi = (s * u[0], s * u[1], s * u[2])
-        Ti = _cross(f.centre_body_m, Fi)
-        for k in range(3):
-            F[k] += Fi[k]
-            T[k] += Ti[k]
-    return np.array(F), np.array(T)
+        s = -q_dyn * areas[i] * cos_t
+        _add_force(F, T, centres[i], s * u0, s * u1, s * u2)
+    return F, T
+
+
+@njit(cache=True)
+def _add_force(F, T, c, f0, f1, f2):
+    """F += f and T += c × f (one facet's force at its centre c)."""
+    F[0] += f0
+    F[1] += f1
+    F[2] += f2
+    T[0] += c[1] * f2 - c[2] * f1
+    T[1] += c[2] * f0 - c[0] * f2
+    T[2] += c[0] * f1 - c[1] * f0
 
 
 def aero_torque_body_Nm(
@@ -246,25 +267,28 @@ def srp_wrench_body(
     nu = float(sunlit_fraction)
     if not 0.0 <= nu <= 1.0:
         raise ValueError(f"sunlit_fraction must be in [0, 1], got {sunlit_fraction}")
-    F = [0.0, 0.0, 0.0]
-    T = [0.0, 0.0, 0.0]
     if nu == 0.0:
-        return np.array(F), np.array(T)
-    s = _unit(sun_body_unit, "sun_body_unit")
-    for f in facets:
-        n = f.normal_body
-        cos_t = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
+        return np.zeros(3), np.zeros(3)
+    s0, s1, s2 = _unit(sun_body_unit, "sun_body_unit")
+    return _srp_wrench(*facet_arrays(facets), s0, s1, s2, nu, float(p_srp_Npm2))
+
+
+@njit(cache=True)
+def _srp_wrench(normals, areas, centres, specular, diffuse, s0, s1, s2, nu, p_srp):
+    """`srp_wrench_body` on the facets as arrays, ŝ a unit vector and ν > 0, compiled."""
+    F = np.zeros(3)
+    T = np.zeros(3)
+    for i in range(areas.shape[0]):
+        n0, n1, n2 = normals[i, 0], normals[i, 1], normals[i, 2]
+        cos_t = n0 * s0 + n1 * s1 + n2 * s2
         if cos_t <= 0.0:
             continue  # not lit
-        k = -nu * p_srp_Npm2 * f.area_m2 * cos_t
-        a_s = k * (1.0 - f.specular)
-        a_n = k * 2.0 * (f.specular * cos_t + f.diffuse / 3.0)
-        Fi = (a_s * s[0] + a_n * n[0], a_s * s[1] + a_n * n[1], a_s * s[2] + a_n * n[2])
-        Ti = _cross(f.centre_body_m, Fi)
-        for j in range(3):
-            F[j] += Fi[j]
-            T[j] += Ti[j]
-    return np.array(F), np.array(T)
+        k = -nu * p_srp * areas[i] * cos_t
+        a_s = k * (1.0 - specular[i])
+        a_n = k * 2.0 * (specular[i] * cos_t + diffuse[i] / 3.0)
+        _add_force(F, T, centres[i], a_s * s0 + a_n * n0, a_s * s1 + a_n * n1,
+                   a_s * s2 + a_n * n2)
+    return F, T
 
 
 def srp_torque_body_Nm(
@@ -352,22 +376,113 @@ def disturbance_torques(
     Inputs: spacecraft ECI state (m, m/s), attitude ``q_eci_body``, Sun position
     (``sun.sun_eci_m``), true field in body axes (T), height above the ellipsoid (m) for the
     density, and optionally the Earth's pole in ECI (``frames.pole_eci``) for the
-    co-rotating atmosphere. Switched-off torques are zero.
+    co-rotating atmosphere. Switched-off torques are zero. One compiled call
+    (`_torques`) of the functions above, in the same arithmetic (tests/test_environment.py
+    holds it to them bit for bit).
     """
-    R_body_eci = q_to_R(np.asarray(q_eci_body, dtype=float)).T
+    vectors = [np.asarray(x, dtype=float) for x in
+               (r_eci_m, v_eci_mps, q_eci_body, r_sun_eci_m, b_body_T, pole_eci)]
+    if [x.shape for x in vectors] != _SHAPES:
+        raise ValueError("disturbance_torques needs 3-vectors r, v, r_sun, b, pole and a "
+                         f"quaternion q, got shapes {[x.shape for x in vectors]}")
+    aero, srp, dip, rho, nu, status = _torques(*_config_args(config), *vectors, float(h_m),
+                                               2.0)
+    if status == _NOT_FINITE:
+        raise ValueError(f"disturbance_torques needs finite inputs, got {vectors}, h {h_m}")
+    if status == _BAD_ALTITUDE:
+        raise ValueError(f"altitude must be finite and >= 0 m, got {h_m!r}")
+    if status == _INSIDE_EARTH:
+        sunlit_fraction(r_eci_m, r_sun_eci_m, config.eclipse)  # raises, saying where
+    return DisturbanceTorques(aero, srp, dip, rho, nu)
+
+
+_SHAPES = [(3,), (3,), (4,), (3,), (3,), (3,)]
+_NOT_FINITE, _BAD_ALTITUDE, _INSIDE_EARTH = 1, 2, 3  # `_torques`'s status
+_ARGS: dict[int, tuple] = {}
+
+
+def _config_args(config: DisturbanceConfig) -> tuple:
+    """The config's arguments of `_torques`, kept per config object."""
+    hit = _ARGS.get(id(config))
+    if hit is None or hit[0] is not config:
+        if len(_ARGS) > 16:
+            _ARGS.clear()
+        hit = _ARGS[id(config)] = (config, (
+            *facet_arrays(config.facets), config.cd, config.p_srp_1au_Npm2,
+            np.array(config.residual_dipole_body_Am2), config.aero_on, config.srp_on,
+            config.residual_dipole_on, config.atmosphere.density_scale, BANDS_ARRAY,
+            *shadow_kernel_args(config.eclipse)))
+    return hit[1]
+
+
+def facet_arrays(facets) -> tuple[np.ndarray, ...]:
+    """The facets as read-only arrays for the compiled models: normals (n, 3), areas (n,),
+    centres (n, 3), specular (n,), diffuse (n,)."""
+    return _facet_arrays(tuple(facets))
+
+
+@functools.lru_cache(maxsize=64)
+def _facet_arrays(facets: tuple[Facet, ...]) -> tuple[np.ndarray, ...]:
+    out = (np.array([f.normal_body for f in facets], dtype=float).reshape(-1, 3),
+           np.array([f.area_m2 for f in facets], dtype=float),
+           np.array([f.centre_body_m for f in facets], dtype=float).reshape(-1, 3),
+           np.array([f.specular for f in facets], dtype=float),
+           np.array([f.diffuse for f in facets], dtype=float))
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+_q_to_R = njit(cache=True)(q_to_R)
+
+
+@njit(cache=True)
+def _torques(normals, areas, centres, specular, diffuse, cd, p_srp_1au, m_res, aero_on,
+             srp_on, dipole_on, density_scale, bands, conical, r_sun_radius_m, r_earth_m,
+             r, v, q, r_sun, b_body, pole, h, two):
+    """`disturbance_torques` compiled: (aero, srp, dipole torques, ρ, ν, status), status 0,
+    or `_NOT_FINITE`, `_BAD_ALTITUDE`, `_INSIDE_EARTH` with nothing evaluated. ``two`` is
+    2.0, an argument so that the solar pressure's squares stay libm's ``pow`` as in Python
+    (a constant exponent would be compiled into a product, which rounds differently)."""
     zero = np.zeros(3)
-    rho = density_kgpm3(h_m, config.atmosphere) if config.aero_on else 0.0
+    finite = math.isfinite(h)
+    for x in (r, v, r_sun, b_body, pole):
+        finite = finite and math.isfinite(x[0]) and math.isfinite(x[1]) \
+            and math.isfinite(x[2])
+    for c in q:
+        finite = finite and math.isfinite(c)
+    if not finite:
+        return zero, zero, zero, 0.0, 0.0, _NOT_FINITE
+    if aero_on and not h >= 0.0:
+        return zero, zero, zero, 0.0, 0.0, _BAD_ALTITUDE
+    nu = sunlit_fraction_of(r, r_sun, conical, r_sun_radius_m, r_earth_m)
+    if nu < 0.0:
+        return zero, zero, zero, 0.0, 0.0, _INSIDE_EARTH
+    R_body_eci = _q_to_R(q).T
+    rho = band_density(h, density_scale, bands) if aero_on else 0.0
     aero = zero
-    if config.aero_on:
-        v_rel_body = R_body_eci @ v_rel_eci_mps(r_eci_m, v_eci_mps, pole_eci)
-        aero = aero_torque_body_Nm(config.facets, v_rel_body, rho, config.cd)
-    nu = sunlit_fraction(r_eci_m, r_sun_eci_m, config.eclipse)
+    if aero_on:
+        # v_rel_eci_mps: v - ω⊕ × r about the unit pole
+        n = math.sqrt(pole[0] * pole[0] + pole[1] * pole[1] + pole[2] * pole[2])
+        w0, w1, w2 = W_EARTH_ERA_RADPS * (pole[0] / n), W_EARTH_ERA_RADPS * (pole[1] / n), \
+            W_EARTH_ERA_RADPS * (pole[2] / n)
+        v_rel = np.array([v[0] - (w1 * r[2] - w2 * r[1]), v[1] - (w2 * r[0] - w0 * r[2]),
+                          v[2] - (w0 * r[1] - w1 * r[0])])
+        v_rel_body = R_body_eci @ v_rel
+        aero = _aero_wrench(normals, areas, centres, v_rel_body[0], v_rel_body[1],
+                            v_rel_body[2], rho, cd)[1]
     srp = zero
-    if config.srp_on and nu > 0.0:
-        d_eci = np.asarray(r_sun_eci_m, dtype=float) - np.asarray(r_eci_m, dtype=float)
-        p = solar_pressure_Npm2(r_eci_m, r_sun_eci_m, config.p_srp_1au_Npm2)
-        srp = srp_torque_body_Nm(config.facets, R_body_eci @ d_eci, nu, p)
+    if srp_on and nu > 0.0:
+        d = r_sun - r
+        p = p_srp_1au * AU_M * AU_M / (math.pow(d[0], two) + math.pow(d[1], two)
+                                       + math.pow(d[2], two))  # solar_pressure_Npm2
+        s = R_body_eci @ d
+        n = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        srp = _srp_wrench(normals, areas, centres, specular, diffuse, s[0] / n, s[1] / n,
+                          s[2] / n, nu, p)[1]
     dip = zero
-    if config.residual_dipole_on:
-        dip = residual_dipole_torque_body_Nm(config.residual_dipole_body_Am2, b_body_T)
-    return DisturbanceTorques(aero, srp, dip, float(rho), float(nu))
+    if dipole_on:
+        dip = np.array([m_res[1] * b_body[2] - m_res[2] * b_body[1],
+                        m_res[2] * b_body[0] - m_res[0] * b_body[2],
+                        m_res[0] * b_body[1] - m_res[1] * b_body[0]])
+    return aero, srp, dip, rho, nu, 0

@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import R_EARTH_M
 from bench.astro.vector import floats
@@ -84,11 +85,26 @@ def sunlit_fraction_conical(
     """
     sx, sy, sz = _vec(r_sat_m)
     px, py, pz = _vec(r_sun_m)
+    return _checked(_conical(sx, sy, sz, px, py, pz, float(r_sun_radius_m), float(r_earth_m)),
+                    sx, sy, sz)
+
+
+def _checked(nu: float, sx: float, sy: float, sz: float) -> float:
+    if nu < 0.0:
+        rs = math.sqrt(sx * sx + sy * sy + sz * sz)
+        raise ValueError(f"satellite inside the Earth (|r| = {rs:.1f} m)")
+    return nu
+
+
+@njit(cache=True)
+def _conical(sx, sy, sz, px, py, pz, r_sun_radius_m, r_earth_m):
+    """`sunlit_fraction_conical` from components, compiled; -1 for a satellite inside the
+    Earth."""
     dx, dy, dz = px - sx, py - sy, pz - sz  # satellite -> Sun
     rs = math.sqrt(sx * sx + sy * sy + sz * sz)
     rd = math.sqrt(dx * dx + dy * dy + dz * dz)
     if rs <= r_earth_m:
-        raise ValueError(f"satellite inside the Earth (|r| = {rs:.1f} m)")
+        return -1.0
     a = math.asin(min(1.0, r_sun_radius_m / rd))
     b = math.asin(r_earth_m / rs)
     cos_c = -(sx * dx + sy * dy + sz * dz) / (rs * rd)
@@ -112,14 +128,36 @@ def sunlit_fraction_conical(
 def sunlit_fraction_cylindrical(r_sat_m, r_sun_m, r_earth_m: float = R_EARTH_M) -> float:
     """1 or 0: cylindrical shadow of radius ``r_earth_m`` behind the Earth, along the
     Earth -> Sun direction (Montenbruck & Gill 2000, §3.4.2)."""
-    s = np.array(_vec(r_sun_m))
-    s /= math.sqrt(float(s @ s))
-    r = np.array(_vec(r_sat_m))
-    along = float(r @ s)
+    return _cylindrical(*_vec(r_sat_m), *_vec(r_sun_m), float(r_earth_m))
+
+
+@njit(cache=True)
+def _cylindrical(sx, sy, sz, px, py, pz, r_earth_m):
+    """`sunlit_fraction_cylindrical` from components, compiled."""
+    s = np.array([px, py, pz])
+    s /= math.sqrt(s @ s)
+    r = np.array([sx, sy, sz])
+    along = r @ s
     if along >= 0.0:
         return 1.0
-    perp2 = float(r @ r) - along * along
+    perp2 = r @ r - along * along
     return 0.0 if perp2 < r_earth_m * r_earth_m else 1.0
+
+
+def shadow_kernel_args(config: "EclipseConfig") -> tuple[bool, float, float]:
+    """(conical?, Sun radius, Earth radius) of ``config`` for `sunlit_fraction_of`."""
+    return config.model is ShadowModel.CONICAL, float(config.r_sun_m), float(config.r_earth_m)
+
+
+@njit(cache=True)
+def sunlit_fraction_of(r_sat_m, r_sun_m, conical, r_sun_radius_m, r_earth_m):
+    """`sunlit_fraction` in compiled code (arguments from `shadow_kernel_args`); -1 for a
+    satellite inside the Earth in the conical model."""
+    if conical:
+        return _conical(r_sat_m[0], r_sat_m[1], r_sat_m[2], r_sun_m[0], r_sun_m[1], r_sun_m[2],
+                        r_sun_radius_m, r_earth_m)
+    return _cylindrical(r_sat_m[0], r_sat_m[1], r_sat_m[2], r_sun_m[0], r_sun_m[1], r_sun_m[2],
+                        r_earth_m)
 
 
 def sunlit_fraction(r_sat_eci_m, r_sun_eci_m, config: EclipseConfig = DEFAULT_ECLIPSE) -> float:

@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from bench.astro import frames
 from bench.astro.frames import R_ned_ecef, geodetic_to_ecef
@@ -56,6 +57,11 @@ class _Piece:
     coef: np.ndarray
 
 
+# The dipole's stand-in for coefficients (compiled code is typed for the kernel's layout).
+_NO_COEF = np.zeros((4, 2, 2))
+_NO_COEF.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class FieldAtYear:
     """A field model frozen at one date: ``b_ecef_T(r_ecef_m)`` costs one compiled call."""
@@ -73,6 +79,20 @@ class FieldAtYear:
         if self._m_ecef_Am2 is not None:
             return dipole_b_T(self._m_ecef_Am2, r)
         return b_ecef_T_vec(self._coef, self._dt_yr, self.nmax, r)
+
+    def kernel_args(self) -> tuple:
+        """The arguments of `field_ecef_T` that stand for this model in compiled code."""
+        dipole = self._m_ecef_Am2 is not None
+        return (dipole, self._m_ecef_Am2 if dipole else np.zeros(3), self._coef, self._dt_yr,
+                self.nmax)
+
+
+@njit(cache=True)
+def field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, r_ecef_m):
+    """`FieldAtYear.b_ecef_T` in compiled code, the model given by its `kernel_args`."""
+    if dipole:
+        return dipole_b_T(m_ecef_Am2, r_ecef_m)
+    return b_ecef_T_vec(coef, dt_yr, nmax, r_ecef_m)
 
 
 @dataclass(frozen=True)
@@ -119,8 +139,10 @@ class FieldModel:
     def at_year(self, decimal_year: float, allow_extrapolation: bool = False) -> FieldAtYear:
         """The model frozen at ``decimal_year`` (validity checked once, here)."""
         y = self.check_epoch(decimal_year, allow_extrapolation)
+        if self._m_ecef_Am2 is not None:  # the dipole: no coefficient pieces
+            return FieldAtYear(self.name, y, self.nmax, _NO_COEF, 0.0, self._m_ecef_Am2)
         p = self._piece(y)
-        return FieldAtYear(self.name, y, self.nmax, p.coef, y - p.epoch, self._m_ecef_Am2)
+        return FieldAtYear(self.name, y, self.nmax, p.coef, y - p.epoch, None)
 
     def b_ecef_T(self, decimal_year: float, r_ecef_m, allow_extrapolation: bool = False):
         """Field (T) in ECEF components at ``r_ecef_m`` (m, ECEF) on ``decimal_year``."""

@@ -12,9 +12,11 @@ Evaluated at each environment instant t_k (period T = rates.environment_period_s
 - the aerodynamic, solar-pressure and residual-dipole torques (held as body torques).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.frames import R3, R_ecef_eci, ecef_to_geodetic, pole_eci
@@ -29,7 +31,7 @@ from bench.environment.disturbances import (
 )
 from bench.environment.eclipse import EclipseConfig, ShadowModel, sunlit_fraction
 from bench.environment.sun import sun_eci_m
-from bench.geomag.models import load_field_model
+from bench.geomag.models import field_ecef_T, load_field_model
 from bench.scenario.schema import Environment
 
 SLOW_PERIOD_S = 60.0
@@ -88,26 +90,21 @@ class EnvironmentStage:
         self.disturbance = disturbance_config(env)
         self.any_disturbance = env.aero or env.srp or env.residual_dipole
 
-    def _b_eci(self, R: np.ndarray, r_eci_m: np.ndarray) -> np.ndarray:
-        return R.T @ self.field_year.b_ecef_T(R @ r_eci_m)
-
     def update(self, t_s: float, r_eci_m, v_eci_mps, q_eci_body) -> EnvironmentSample:
         """Evaluate the environment at instant t_s for the spacecraft state given."""
         if self._slow_t_s is None or t_s - self._slow_t_s >= SLOW_PERIOD_S - 1e-9:
             epoch = self.epoch.plus_seconds(t_s)
             self._slow_t_s, self._R_slow, self._sun_slow = t_s, R_ecef_eci(epoch), \
                 sun_eci_m(epoch)
-        R = R3(W_EARTH_ERA_RADPS * (t_s - self._slow_t_s)) @ self._R_slow
         sun = self._sun_slow
         T = self.period_s
         r = np.asarray(r_eci_m, dtype=float)
-        g = -MU_EARTH_M3PS2 * r / np.linalg.norm(r) ** 3
-        r_next = r + np.asarray(v_eci_mps) * T + 0.5 * g * T * T
-        b = self._b_eci(R, r)
-        b_next = self._b_eci(R3(W_EARTH_ERA_RADPS * T) @ R, r_next)
+        R, b, b_next, r_ecef = _rotation_and_field(
+            t_s - self._slow_t_s, self._R_slow, r, np.asarray(v_eci_mps, dtype=float), T,
+            *self.field_year.kernel_args(), 3.0)
         dist = None
         if self.any_disturbance:
-            _, _, h = ecef_to_geodetic(R @ r)
+            _, _, h = ecef_to_geodetic(r_ecef)
             b_body = q_rotate(q_conj(np.asarray(q_eci_body, float)), b)
             dist = disturbance_torques(self.disturbance, r, v_eci_mps, q_eci_body, sun, b_body,
                                        h, self.pole_eci)
@@ -121,3 +118,23 @@ class EnvironmentStage:
 
     def b_eci_at(self, t_s: float) -> np.ndarray:
         return self.sample.b_eci_at(t_s)
+
+
+_R3 = njit(cache=True)(R3)
+
+
+@njit(cache=True)
+def _rotation_and_field(dt_slow_s, R_slow, r, v, period_s, dipole, m_ecef_Am2, coef, dt_yr,
+                        nmax, three):
+    """The update's arithmetic, compiled: the Earth rotation at the instant (the full one
+    `dt_slow_s` ago turned at the ERA rate), the field there and at t + T (position predicted
+    as r + v T + g T² / 2, g = -μ r / |r|³) in ECI, and r in ECEF. ``three`` is 3.0, an
+    argument so that |r|³ stays libm's ``pow`` as numpy evaluates it."""
+    R = _R3(W_EARTH_ERA_RADPS * dt_slow_s) @ R_slow
+    g = -MU_EARTH_M3PS2 * r / math.pow(np.sqrt(r @ r), three)
+    r_next = r + v * period_s + 0.5 * g * period_s * period_s
+    r_ecef = R @ r
+    b = R.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, r_ecef)
+    R_next = _R3(W_EARTH_ERA_RADPS * period_s) @ R
+    b_next = R_next.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, R_next @ r_next)
+    return R, b, b_next, r_ecef

@@ -115,6 +115,20 @@ def propagate_state(r, v, P, dt_s, config: GpsNavConfig):
 _NO_COVARIANCE = np.zeros((6, 6))  # stands for P = None in the compiled propagation
 
 
+@njit(cache=True)
+def _fuse(r, v, P, S_inv, z_r, z_v, R):
+    """The fix's update of the full state, ``K = P S⁻¹`` with ``S⁻¹ = (P + R)⁻¹`` handed in
+    (numpy's LAPACK inverse), ``x ← x + K (z − x)``, Joseph form ``P ← (I − K) P (I − K)ᵀ
+    + K R Kᵀ``. Compiled: the products are the same BLAS calls numpy makes and the sums the
+    same IEEE operations, so it equals the numpy expressions bit for bit
+    (tests/test_gps_nav.py)."""
+    K = P @ S_inv
+    x = np.concatenate((r, v))
+    x = x + K @ (np.concatenate((z_r, z_v)) - x)
+    I_K = np.eye(6) - K
+    return x, I_K @ P @ I_K.T + K @ R @ K.T
+
+
 class GpsNavigator:
     """Filtered onboard orbit: `update(fix)` on each GPS fix, `state_at(t)` anywhere."""
 
@@ -125,6 +139,7 @@ class GpsNavigator:
         self.r_eci_m = np.zeros(3)
         self.v_eci_mps = np.zeros(3)
         self.P = np.eye(6)
+        self._R = np.diag([config.sigma_pos_m**2] * 3 + [config.sigma_vel_mps**2] * 3)
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # state_at since the fix
         self._earth_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._iau_full: tuple[int, np.ndarray] | None = None  # (k, c2t06a at k IAU_HOLD_S)
@@ -165,18 +180,13 @@ class GpsNavigator:
     def update(self, t_s: float, r_ecef_m, v_ecef_mps) -> None:
         """Fuse a fix time-tagged t_s (onboard seconds since the epoch)."""
         z_r, z_v = self._to_eci(t_s, np.asarray(r_ecef_m, float), np.asarray(v_ecef_mps, float))
-        c = self.config
-        R = np.diag([c.sigma_pos_m**2] * 3 + [c.sigma_vel_mps**2] * 3)
+        c, R = self.config, self._R
         if not self.initialised:
             self.t_s, self.r_eci_m, self.v_eci_mps, self.P = t_s, z_r, z_v, R.copy()
             self._cache = {}
             return
         r, v, P = propagate_state(self.r_eci_m, self.v_eci_mps, self.P, t_s - self.t_s, c)
-        K = P @ np.linalg.inv(P + R)
-        x = np.concatenate([r, v])
-        x = x + K @ (np.concatenate([z_r, z_v]) - x)
-        I_K = np.eye(6) - K
-        self.P = I_K @ P @ I_K.T + K @ R @ K.T
+        x, self.P = _fuse(r, v, P, np.linalg.inv(P + R), z_r, z_v, R)
         self.t_s, self.r_eci_m, self.v_eci_mps = t_s, x[:3], x[3:]
         self._cache = {}
 
