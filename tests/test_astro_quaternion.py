@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from bench.astro import compiled
 from bench.astro.quaternion import (
     R_to_q,
     error_angles_321,
@@ -31,6 +32,8 @@ from bench.astro.quaternion import (
     q_to_rotvec,
     q_to_xyzw,
 )
+from bench.astro.vector import cross3
+from bench.hardware.common import angle_between
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 quat_raw = st.tuples(finite, finite, finite, finite).filter(lambda t: sum(x * x for x in t) > 1e-3)
@@ -220,3 +223,19 @@ def test_xyzw_round_trip():
     q = np.array([0.1, 0.2, 0.3, 0.4])
     np.testing.assert_array_equal(q_to_xyzw(q), [0.2, 0.3, 0.4, 0.1])
     np.testing.assert_array_equal(q_from_xyzw(q_to_xyzw(q)), q)
+
+
+def test_compiled_helpers_equal_the_python_ones_bit_for_bit():
+    """`bench.astro.compiled` keeps each helper's order of operations: the same doubles."""
+    rng = np.random.default_rng(11)
+    for k in range(2000):
+        a, b = rng.normal(size=4), rng.normal(size=4)
+        a /= np.linalg.norm(a)
+        u, v = rng.normal(size=3) * 10.0 ** rng.uniform(-9, 7), rng.normal(size=3)
+        assert np.array_equal(compiled.q_mul(a, b), q_mul(a, b))
+        assert np.array_equal(compiled.q_conj(a), q_conj(a))
+        assert np.array_equal(compiled.q_rotate(a, u), q_rotate(a, u))
+        assert np.array_equal(compiled.cross3(u, v), cross3(u, v))
+        assert compiled.angle_between(u, v) == angle_between(u, v)
+        small = u * 1e-9 if k % 3 == 0 else u / np.linalg.norm(u)  # both branches
+        assert np.array_equal(compiled.q_from_rotvec(small), q_from_rotvec(small))

@@ -861,3 +861,64 @@ def test_rod_geometry_can_be_given_explicitly():
     g = RodGeometry(rod_pos_body_m=np.zeros((1, 3)), rod_axis_body=np.array([X]),
                     magnetometer_pos_body_m=0.3 * X)
     np.testing.assert_allclose(rod_field_body_T(g, [10.0]), dipole_field_T(10.0 * X, 0.3 * X))
+
+
+def test_star_tracker_geometry_and_reading_equal_their_python_definitions_bit_for_bit():
+    """The tracker's compiled views and reading (`star_tracker._views`, `_reading`) against
+    the Python expressions they replaced: the same doubles, so the closed loop is unchanged."""
+    from bench.astro.quaternion import q_from_rotvec as py_from_rotvec
+    from bench.astro.quaternion import q_mul as py_mul
+    from bench.astro.quaternion import q_rotate as py_rotate
+    from bench.hardware import star_tracker as stm
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        q, qs, qa = (x / np.linalg.norm(x) for x in rng.normal(size=(3, 4)))
+        w, r = rng.normal(size=3) * 0.01, rng.normal(size=3) * 7e6
+        sun = rng.normal(size=3) * 1.5e11
+        got = stm._views(q, qs, qa, w, r, sun)
+        q_act = py_mul(q, qa)
+        bore = py_rotate(q_act, np.array([0.0, 0.0, 1.0]))
+        want = (py_mul(q, qs), q_act, float(np.linalg.norm(w)), angle_between(bore, sun - r),
+                float(np.linalg.norm(r)), angle_between(bore, -r))
+        for g, x in zip(got, want, strict=True):
+            assert np.array_equal(g, x)
+        bias, noise = rng.normal(size=3) * 1e-5, rng.normal(size=3) * 1e-4
+        ref = py_mul(py_mul(q_act, py_from_rotvec(bias)), py_from_rotvec(noise))
+        assert np.array_equal(stm._reading(q_act, bias, noise), -ref if ref[0] < 0 else ref)
+
+
+def test_magnetometer_field_chain_equals_its_python_definition_bit_for_bit():
+    """The magnetometer's compiled field chain (`magnetometer._sensed`) against the Python
+    expressions it replaced (Earth field rotated into the body, the rods' dipole fields,
+    coupling, scale/misalignment, bias, bias jump): the same doubles."""
+    from bench.astro.quaternion import q_conj, q_rotate
+    from bench.hardware import magnetometer as mm
+    geometry = mm.rod_geometry_from_model()
+    rng = np.random.default_rng(8)
+
+    def dipole(m, r):
+        d = math.sqrt(float(r @ r))
+        rh = r / d
+        return MU0_OVER_4PI * (3.0 * float(m @ rh) * rh - m) / d**3
+
+    for k in range(500):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        b_eci = rng.normal(size=3) * 3e-5
+        moments = rng.uniform(-10, 10, size=3) * (rng.uniform(size=3) < 0.8)
+        C = rng.normal(size=(3, 3)) * 1e-7 * (k % 2)
+        M = np.eye(3) + rng.normal(size=(3, 3)) * 1e-3
+        bias, jump = rng.normal(size=3) * 1e-7, rng.normal(size=3) * 1e-7 * (k % 3 == 0)
+        earth = q_rotate(q_conj(q), b_eci)
+        b_rods = np.zeros(3)
+        for p, a, m in zip(geometry.rod_pos_body_m, geometry.rod_axis_body, moments,
+                           strict=True):
+            if m != 0.0:
+                b_rods = b_rods + dipole(m * a, geometry.magnetometer_pos_body_m - p)
+        if k % 2:
+            b_rods = b_rods + C @ moments
+        b_true = earth + b_rods
+        got = mm._sensed(q, b_eci, moments, geometry.rod_pos_body_m, geometry.rod_axis_body,
+                         geometry.magnetometer_pos_body_m, C, bool(k % 2), True, M, bias, jump)
+        for g, w in zip(got, (earth, b_true, M @ b_true + bias + jump), strict=True):
+            assert np.array_equal(g, w)

@@ -28,8 +28,9 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
-from bench.astro.quaternion import q_conj, q_rotate
+from bench.astro import compiled
 from bench.fsw.messages import MagnetometerReading
 from bench.hardware.common import SensorModel, Status, prox1_model, require, site_mount, vec
 from bench.hardware.truth import Truth
@@ -38,6 +39,7 @@ from bench.sim import names
 # μ0/4π, T m / A: CODATA 2018 μ0 = 1.25663706212e-6 N/A² (the 2019 SI no longer fixes it
 # at 4π·1e-7; the difference is 5.5e-10 relative).
 MU0_OVER_4PI = 1.25663706212e-6 / (4.0 * math.pi)
+_NO_MOMENT = np.zeros(3)  # the rods' moments when their field is not modelled
 
 _I3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _Z3 = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
@@ -110,22 +112,48 @@ def rod_geometry_from_model(model: mujoco.MjModel | None = None) -> RodGeometry:
 
 def dipole_field_T(m_Am2: np.ndarray, r_m: np.ndarray) -> np.ndarray:
     """Field of a point dipole ``m`` at offset ``r`` from it (Jackson Eq. 5.56), T."""
-    r = np.asarray(r_m, dtype=float)
-    m = np.asarray(m_Am2, dtype=float)
-    d = math.sqrt(float(r @ r))
+    return _dipole_field(np.asarray(m_Am2, dtype=float), np.asarray(r_m, dtype=float), 3.0)
+
+
+@njit(cache=True)
+def _dipole_field(m, r, three):
+    """`dipole_field_T`, compiled. ``three`` is 3.0, an argument so that |r|³ stays libm's
+    ``pow`` as in Python (a constant exponent would be compiled into products)."""
+    d = math.sqrt(r @ r)
     rh = r / d
-    return MU0_OVER_4PI * (3.0 * float(m @ rh) * rh - m) / d**3
+    return MU0_OVER_4PI * (3.0 * (m @ rh) * rh - m) / math.pow(d, three)
 
 
 def rod_field_body_T(geometry: RodGeometry, rod_moment_Am2: np.ndarray) -> np.ndarray:
     """Sum of the rods' dipole fields at the magnetometer, body axes, T. ``rod_moment_Am2``
     holds each rod's signed moment along its own axis (= body x, y, z for Prox-1)."""
+    return _rod_field(geometry.rod_pos_body_m, geometry.rod_axis_body,
+                      geometry.magnetometer_pos_body_m, np.asarray(rod_moment_Am2, dtype=float),
+                      3.0)
+
+
+@njit(cache=True)
+def _rod_field(rod_pos, rod_axis, mag_pos, moments, three):
     b = np.zeros(3)
-    for p, a, m in zip(geometry.rod_pos_body_m, geometry.rod_axis_body,
-                       np.asarray(rod_moment_Am2, dtype=float), strict=True):
-        if m != 0.0:
-            b = b + dipole_field_T(m * a, geometry.magnetometer_pos_body_m - p)
+    for i in range(moments.shape[0]):
+        if moments[i] != 0.0:
+            b = b + _dipole_field(moments[i] * rod_axis[i], mag_pos - rod_pos[i], three)
     return b
+
+
+@njit(cache=True)
+def _sensed(q_eci_body, b_eci_T, rod_moments, rod_pos, rod_axis, mag_pos, coupling, coupled,
+            contaminated, scale_misalignment, bias_T, bias_jump_T):
+    """The Earth's field in body axes, the field at the sensor (with the rods' if
+    ``contaminated``) and the sensor's reading of it before noise and digitisation."""
+    earth = compiled.q_rotate(compiled.q_conj(q_eci_body), b_eci_T)
+    b_true = earth
+    if contaminated:
+        b_rods = _rod_field(rod_pos, rod_axis, mag_pos, rod_moments, 3.0)
+        if coupled:
+            b_rods = b_rods + coupling @ rod_moments
+        b_true = earth + b_rods
+    return earth, b_true, scale_misalignment @ b_true + bias_T + bias_jump_T
 
 
 class Magnetometer(SensorModel):
@@ -145,21 +173,13 @@ class Magnetometer(SensorModel):
         self._bias = np.array(config.bias_T, dtype=float)
         self._coupled = bool(np.any(self._C != 0.0))
 
-    def contamination_body_T(self, rod_moment_body_Am2: np.ndarray) -> np.ndarray:
-        """The rods' field at the sensor for these actual rod moments, body axes, T."""
-        m = np.asarray(rod_moment_body_Am2, dtype=float)
-        b = rod_field_body_T(self.geometry, m)
-        if self._coupled:
-            b = b + self._C @ m
-        return b
-
     def _measure(self, truth: Truth):
-        c = self.config
-        earth = q_rotate(q_conj(truth.q_eci_body), truth.b_eci_T)
-        b_true = earth
-        if c.rod_contamination:
-            b_true = earth + self.contamination_body_T(truth.rod_moment_body_Am2)
-        b = self._M @ b_true + self._bias + self._bias_jump
+        c, g = self.config, self.geometry
+        earth, b_true, b = _sensed(
+            truth.q_eci_body, truth.b_eci_T,
+            np.asarray(truth.rod_moment_body_Am2, dtype=float) if c.rod_contamination
+            else _NO_MOMENT, g.rod_pos_body_m, g.rod_axis_body, g.magnetometer_pos_body_m,
+            self._C, self._coupled, c.rod_contamination, self._M, self._bias, self._bias_jump)
         if c.noise_T > 0.0:
             b = b + c.noise_T * self.rng.standard_normal(3)
         saturated = bool(np.any(np.abs(b) > c.range_T))

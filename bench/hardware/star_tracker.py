@@ -35,9 +35,11 @@ import typing
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import R_EARTH_M
-from bench.astro.quaternion import q_from_rotvec, q_rotate
+from bench.astro.quaternion import q_from_rotvec
 from bench.fsw.messages import StarTrackerReading
 from bench.hardware.common import (
     ARCSEC_RAD,
@@ -46,7 +48,6 @@ from bench.hardware.common import (
     Mount,
     SensorModel,
     Status,
-    angle_between,
     default_mount,
     q_compose,
     require,
@@ -126,21 +127,19 @@ class StarTracker(SensorModel):
         self._t_on = None
         self._acq_since = None
 
-    def _condition(self, truth: Truth, boresight_eci: np.ndarray) -> Status:
+    def _condition(self, truth: Truth, rate_radps: float, sun_angle_rad: float, r_m: float,
+                   earth_angle_rad: float) -> Status:
         c = self.config
-        if float(np.linalg.norm(truth.w_body_radps)) > c.max_rate_radps:
+        if rate_radps > c.max_rate_radps:
             return Status.RATE
-        if truth.sunlit > 0.0:
-            if angle_between(boresight_eci, truth.sun_eci_m - truth.r_eci_m) \
-                    < c.sun_exclusion_rad:
-                return Status.SUN
-        r = float(np.linalg.norm(truth.r_eci_m))
-        rho = math.asin(min(1.0, c.earth_radius_m / r))
-        if angle_between(boresight_eci, -truth.r_eci_m) - rho < c.earth_exclusion_rad:
+        if truth.sunlit > 0.0 and sun_angle_rad < c.sun_exclusion_rad:
+            return Status.SUN
+        rho = math.asin(min(1.0, c.earth_radius_m / r_m))
+        if earth_angle_rad - rho < c.earth_exclusion_rad:
             return Status.EARTH
         return Status.OK
 
-    def _status(self, truth: Truth, boresight_eci: np.ndarray) -> Status:
+    def _status(self, truth: Truth, geometry: tuple[float, float, float, float]) -> Status:
         c = self.config
         t = truth.t_s
         if self._t_on is None or t < self._t_on - TIME_TOL_S:
@@ -150,7 +149,7 @@ class StarTracker(SensorModel):
         if t < t_ready - TIME_TOL_S:
             self._acq_since = None
             return Status.WARMING_UP
-        cond = self._condition(truth, boresight_eci)
+        cond = self._condition(truth, *geometry)
         if cond is not Status.OK:
             self._acq_since = None
             self._lost = True
@@ -162,19 +161,38 @@ class StarTracker(SensorModel):
         return Status.OK
 
     def _measure(self, truth: Truth):
-        q_true_nominal = q_compose(truth.q_eci_body, self.q_body_sensor)
-        q_actual = q_compose(truth.q_eci_body, self._q_body_actual)
+        q_true_nominal, q_actual, *geometry = _views(
+            truth.q_eci_body, self.q_body_sensor, self._q_body_actual, truth.w_body_radps,
+            truth.r_eci_m, truth.sun_eci_m)
         noise = self._sigma * self.rng.standard_normal(3)
-        status = self._status(truth, q_rotate(q_actual, _Z))
+        status = self._status(truth, geometry)
         truth_values = {"q_eci_sensor": q_true_nominal}
         if status is not Status.OK:
             return (StarTrackerReading(truth.t_s, np.full(4, np.nan), False), truth_values,
                     status)
-        q = q_compose(q_actual, q_from_rotvec(self._bias + self._bias_jump),
-                      q_from_rotvec(noise))
-        if q[0] < 0.0:
-            q = -q
+        q = _reading(q_actual, self._bias + self._bias_jump, noise)
         return StarTrackerReading(truth.t_s, q, True), truth_values, status
 
     def _invalid(self, message: StarTrackerReading) -> StarTrackerReading:
         return StarTrackerReading(message.t_s, np.full(4, np.nan), False)
+
+
+@njit(cache=True)
+def _views(q_eci_body, q_body_sensor, q_body_actual, w_body_radps, r_eci_m, sun_eci_m):
+    """The true sensor attitude (nominal mount, what the log calls truth) and the actual
+    one (misaligned), and the geometry of the exclusions: |ω|, the boresight's angles to the
+    Sun and to the nadir, |r|."""
+    q_actual = compiled.q_mul(q_eci_body, q_body_actual)
+    boresight = compiled.q_rotate(q_actual, _Z)
+    return (compiled.q_mul(q_eci_body, q_body_sensor), q_actual,
+            math.sqrt(w_body_radps @ w_body_radps),
+            compiled.angle_between(boresight, sun_eci_m - r_eci_m), math.sqrt(r_eci_m @ r_eci_m),
+            compiled.angle_between(boresight, -r_eci_m))
+
+
+@njit(cache=True)
+def _reading(q_actual, bias_rad, noise_rad):
+    """The reported quaternion: the actual one turned by the bias and the noise, w >= 0."""
+    q = compiled.q_mul(compiled.q_mul(q_actual, compiled.q_from_rotvec(bias_rad)),
+                       compiled.q_from_rotvec(noise_rad))
+    return -q if q[0] < 0.0 else q

@@ -11,11 +11,8 @@ it is a few tens of µs. The mathematics is the one `mag_mekf` documents (Markle
 
 Optional inputs (position, field, residual dipole, the torque-bias and dipole-error states)
 are passed as arrays with flags or column indices (−1: absent), since a compiled function
-cannot take None the way the wrappers do. The quaternion helpers here are the compiled
-counterparts of `bench.astro.quaternion` (`q_mul`, `q_rotate`, `q_to_rotvec`,
-`q_from_rotvec`) and `bench.astro.vector.cross3` (same formulas: numba cannot call the numpy
-versions); tests/test_mekf_kernels.py checks them and the kernels against the previous numpy
-implementation.
+cannot take None the way the wrappers do. The quaternion helpers are `bench.astro.compiled`'s;
+tests/test_mekf_kernels.py checks the kernels against the previous numpy implementation.
 
 Units are SI (rad, rad/s, N m, N m s, m, T, A m², s); quaternions scalar-first Hamilton,
 ``q_eci_body`` maps body components to ECI.
@@ -26,9 +23,14 @@ import math
 import numpy as np
 from numba import njit
 
+from bench.astro.compiled import cross3 as _cross
+from bench.astro.compiled import q_conj as _conj
+from bench.astro.compiled import q_from_rotvec as _from_rotvec
+from bench.astro.compiled import q_mul as _mul
+from bench.astro.compiled import q_normalize as _normalize
+from bench.astro.compiled import q_rotate as _rotate
+from bench.astro.compiled import q_to_rotvec as _to_rotvec
 from bench.astro.constants import MU_EARTH_M3PS2
-
-_TINY = 1e-12  # as bench.astro.quaternion.q_normalize
 
 
 @njit(cache=True)
@@ -39,74 +41,6 @@ def skew(v):
     S[1, 0], S[1, 2] = v[2], -v[0]
     S[2, 0], S[2, 1] = -v[1], v[0]
     return S
-
-
-@njit(cache=True)
-def _cross(a, b):
-    """a × b (`bench.astro.vector.cross3`)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
-@njit(cache=True)
-def _conj(q):
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-@njit(cache=True)
-def _rotate(q, v):
-    """``q ⊗ v ⊗ q*`` as ``v + w t + u × t``, ``t = 2 u × v``
-    (`bench.astro.quaternion.q_rotate`)."""
-    w, ux, uy, uz = q[0], q[1], q[2], q[3]
-    vx, vy, vz = v[0], v[1], v[2]
-    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
-    return np.array([vx + w * tx + (uy * tz - uz * ty), vy + w * ty + (uz * tx - ux * tz),
-                     vz + w * tz + (ux * ty - uy * tx)])
-
-
-@njit(cache=True)
-def _mul(a, b):
-    """Hamilton product ``a ⊗ b`` (`bench.astro.quaternion.q_mul`)."""
-    aw, ax, ay, az = a[0], a[1], a[2], a[3]
-    bw, bx, by, bz = b[0], b[1], b[2], b[3]
-    return np.array([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw])
-
-
-@njit(cache=True)
-def _to_rotvec(q):
-    """Rotation vector, θ in [0, π] (`bench.astro.quaternion.q_to_rotvec`)."""
-    if q[0] < 0.0:
-        q = -q
-    u = q[1:4]
-    s = math.sqrt(u @ u)
-    if s < 1e-8:
-        return (2.0 / q[0]) * u
-    return (2.0 * math.atan2(s, q[0]) / s) * u
-
-
-@njit(cache=True)
-def _from_rotvec(v):
-    """``[cos(θ/2), sin(θ/2) n̂]`` (`bench.astro.quaternion.q_from_rotvec`)."""
-    th = math.sqrt(v @ v)
-    if th < 1e-8:
-        k = 0.5 - th * th / 48.0
-    else:
-        k = math.sin(0.5 * th) / th
-    out = np.empty(4)
-    out[0] = math.cos(0.5 * th)
-    out[1:] = k * v
-    return out
-
-
-@njit(cache=True)
-def _normalize(q):
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if not (n > _TINY and math.isfinite(n)):
-        raise ValueError("cannot normalise a zero or non-finite quaternion")
-    return q / n
 
 
 @njit(cache=True)
