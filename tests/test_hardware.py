@@ -433,7 +433,7 @@ def test_wheel_tach_noise_and_quantisation():
 
 
 def test_wheel_tach_is_its_formula_bit_for_bit():
-    """The scalar implementation is the docstring's array formula, quantize(ω + bias +
+    """The compiled implementation is the docstring's array formula, quantize(ω + bias +
     bias_jump + σ n, quantum), with the same noise stream: bit for bit, signed zeros
     included, with and without a bias jump (np.round, the reference, rounds half to even)."""
     cfg = WheelTachConfig(bias_radps=0.003)
@@ -922,3 +922,29 @@ def test_magnetometer_field_chain_equals_its_python_definition_bit_for_bit():
                          geometry.magnetometer_pos_body_m, C, bool(k % 2), True, M, bias, jump)
         for g, w in zip(got, (earth, b_true, M @ b_true + bias + jump), strict=True):
             assert np.array_equal(g, w)
+
+
+def test_gps_arithmetic_equals_its_numpy_definition_bit_for_bit():
+    """The GPS model's compiled pieces (`gps._ecef_state`, `_gauss_markov`, `_fix`) against
+    the numpy expressions they replaced: the same doubles."""
+    from bench.astro.frames import w_ecef_eci_radps
+    from bench.hardware import gps as gm
+    rng = np.random.default_rng(9)
+    for _ in range(500):
+        R = R_ecef_eci(Epoch.from_iso("2026-03-20T12:00:00Z").plus_seconds(rng.uniform(0, 1e5)))
+        r_eci, v_eci = rng.normal(size=3) * 7e6, rng.normal(size=3) * 7.6e3
+        r, v = gm._ecef_state(R, r_eci, v_eci, gm._W_ECEF)
+        wx, wy, wz = w_ecef_eci_radps
+        r_ref = R @ r_eci
+        v_ref = R @ v_eci - np.array([wy * r_ref[2] - wz * r_ref[1],
+                                      wz * r_ref[0] - wx * r_ref[2],
+                                      wx * r_ref[1] - wy * r_ref[0]])
+        assert np.array_equal(r, r_ref) and np.array_equal(v, v_ref)
+        e, sigma, w = rng.normal(size=6), rng.uniform(0.01, 5, size=6), rng.normal(size=6)
+        phi = rng.uniform()
+        assert np.array_equal(gm._gauss_markov(e, phi, sigma, w),
+                              phi * e + math.sqrt(1.0 - phi * phi) * sigma * w)
+        b = rng.normal(size=(4, 3))
+        rf, vf = gm._fix(r, v, b[0], b[1], b[2], b[3], e)
+        assert np.array_equal(rf, r + b[0] + b[1] + e[:3])
+        assert np.array_equal(vf, v + b[2] + b[3] + e[3:])

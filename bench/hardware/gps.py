@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bench.astro.frames import w_ecef_eci_radps
 from bench.fsw.messages import GpsFix
@@ -78,6 +79,7 @@ class Gps(SensorModel):
         self._bias_r = np.array(config.bias_m, dtype=float)
         self._bias_v = np.array(config.bias_mps, dtype=float)
         self._bias_jump_v = np.zeros(3)
+        self._sigma = np.repeat([config.sigma_position_m, config.sigma_velocity_mps], 3)
         self._t_on = config.t_on_s
         self._e = None  # last error [e_r, e_v] (Gauss-Markov state) and its time
         self._t_prev: float | None = None
@@ -90,22 +92,18 @@ class Gps(SensorModel):
 
     def _errors(self, t_s: float) -> np.ndarray:
         c = self.config
-        sigma = np.repeat([c.sigma_position_m, c.sigma_velocity_mps], 3)
         w = self.rng.standard_normal(6)
         if c.correlation_time_s <= 0.0 or self._e is None:
-            e = sigma * w
+            e = self._sigma * w
         else:
             phi = math.exp(-max(0.0, t_s - self._t_prev) / c.correlation_time_s)
-            e = phi * self._e + math.sqrt(1.0 - phi * phi) * sigma * w
+            e = _gauss_markov(self._e, phi, self._sigma, w)
         self._e, self._t_prev = e, t_s
         return e
 
     def _measure(self, truth: Truth):
-        R = np.asarray(truth.R_ecef_eci, dtype=float)
-        r = R @ truth.r_eci_m
-        wx, wy, wz = w_ecef_eci_radps
-        v = R @ truth.v_eci_mps - np.array([wy * r[2] - wz * r[1], wz * r[0] - wx * r[2],
-                                            wx * r[1] - wy * r[0]])
+        r, v = _ecef_state(np.asarray(truth.R_ecef_eci, dtype=float), truth.r_eci_m,
+                           truth.v_eci_mps, _W_ECEF)
         e = self._errors(truth.t_s)
         truth_values = {"r_ecef_m": r, "v_ecef_mps": v}
         if self._t_on is None or truth.t_s < self._t_on - TIME_TOL_S:
@@ -116,9 +114,9 @@ class Gps(SensorModel):
             status = Status.OK
         if status is not Status.OK:
             return self._invalid(GpsFix(truth.t_s, r, v, False)), truth_values, status
-        fix = GpsFix(truth.t_s, r + self._bias_r + self._bias_jump + e[:3],
-                     v + self._bias_v + self._bias_jump_v + e[3:], True)
-        return fix, truth_values, status
+        r_fix, v_fix = _fix(r, v, self._bias_r, self._bias_jump, self._bias_v,
+                            self._bias_jump_v, e)
+        return GpsFix(truth.t_s, r_fix, v_fix, True), truth_values, status
 
     def _invalid(self, message: GpsFix) -> GpsFix:
         return GpsFix(message.t_s, np.full(3, np.nan), np.full(3, np.nan), False)
@@ -132,3 +130,26 @@ class Gps(SensorModel):
 
     def _clear_extra(self) -> None:
         self._bias_jump_v = np.zeros(3)
+
+
+_W_ECEF = np.array(w_ecef_eci_radps, dtype=float)
+
+
+@njit(cache=True)
+def _ecef_state(R, r_eci, v_eci, w):
+    """The true ECEF position and velocity: ``r = R r_eci``, ``v = R v_eci − ω⊕ × r``."""
+    r = R @ r_eci
+    return r, R @ v_eci - np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2],
+                                    w[0] * r[1] - w[1] * r[0]])
+
+
+@njit(cache=True)
+def _gauss_markov(e, phi, sigma, w):
+    """The first-order Gauss-Markov step ``φ e + sqrt(1 − φ²) σ w``."""
+    return phi * e + math.sqrt(1.0 - phi * phi) * sigma * w
+
+
+@njit(cache=True)
+def _fix(r, v, bias_r, jump_r, bias_v, jump_v, e):
+    """The reported fix: truth + bias + bias jump + error, position and velocity."""
+    return r + bias_r + jump_r + e[:3], v + bias_v + jump_v + e[3:]

@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from bench.astro.vector import floats
 from bench.fsw.messages import WheelTachReading
 from bench.hardware.common import RPM_RADPS, SensorModel, Status, require
 from bench.hardware.truth import Truth
@@ -43,22 +43,28 @@ class WheelTach(SensorModel):
     BIAS_SHAPE = None
 
     def _measure(self, truth: Truth):
-        # Scalar arithmetic on the few wheels (numpy's per-call overhead is most of the cost
-        # of 3-element operations): the same doubles as the array form element by element
-        # (round() rounds half to even like np.round; copysign keeps np.round's -0.0).
         c = self.config
-        w = floats(truth.wheel_speed_radps)
+        w = np.array(truth.wheel_speed_radps, dtype=float)
         jump = self._bias_jump
-        jumps = floats(jump) if isinstance(jump, np.ndarray) else [jump] * len(w)
-        meas = [wi + c.bias_radps + ji for wi, ji in zip(w, jumps, strict=True)]
-        if c.noise_radps > 0.0:
-            noise = self.rng.standard_normal(len(w)).tolist()
-            meas = [m + c.noise_radps * n for m, n in zip(meas, noise, strict=True)]
-        lsb = c.quantum_radps
-        if lsb > 0.0:
-            meas = [math.copysign(round(m / lsb), m) * lsb for m in meas]
-        return (WheelTachReading(truth.t_s, np.array(meas)), {"speed_radps": np.array(w)},
-                Status.OK)
+        jumps = jump if isinstance(jump, np.ndarray) else np.full(w.shape[0], float(jump))
+        noise = self.rng.standard_normal(w.shape[0]) if c.noise_radps > 0.0 else w
+        meas = _reading(w, c.bias_radps, jumps, c.noise_radps, noise, c.quantum_radps)
+        return WheelTachReading(truth.t_s, meas), {"speed_radps": w}, Status.OK
 
     def _invalid(self, message: WheelTachReading) -> None:
         return None
+
+
+@njit(cache=True)
+def _reading(w, bias, jumps, noise_sigma, noise, quantum):
+    """Each wheel's reading: speed + bias + bias jump, + σ n if σ > 0, rounded to the
+    nearest multiple of the quantum (ties to even) if it is > 0, the sign kept (-0.0)."""
+    out = np.empty(w.shape[0])
+    for i in range(w.shape[0]):
+        m = w[i] + bias + jumps[i]
+        if noise_sigma > 0.0:
+            m = m + noise_sigma * noise[i]
+        if quantum > 0.0:
+            m = math.copysign(np.rint(m / quantum), m) * quantum
+        out[i] = m
+    return out
