@@ -74,3 +74,17 @@ def test_onboard_dynamic_pressure_shape_follows_the_truth_atmosphere():
     assert ratios.max() / ratios.min() > 1.2  # the shape is there to be followed
     shape = truths / truths.mean() * ratios.mean()
     assert np.max(np.abs(ratios / shape - 1.0)) < 0.02
+
+
+@pytest.mark.parametrize("frame", ["gmst", "iau2006"])
+def test_onboard_field_equals_its_numpy_definition_bit_for_bit(frame):
+    """`OnboardField.b_eci_T`, compiled between full Earth-model evaluations, against
+    ``R.T @ b_ecef(R @ r)`` with the model's own rotation: the same doubles."""
+    f = OnboardField(OnboardFieldConfig(frame=frame), EPOCH)
+    rng = np.random.default_rng(2)
+    for k in range(200):
+        t = 0.7 * k
+        r = rng.normal(size=3) * 7e6
+        got = f.b_eci_T(t, r)
+        R = f.R_ecef_eci(t)
+        assert np.array_equal(got, R.T @ f.year.b_ecef_T(R @ r))

@@ -51,6 +51,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh, ecef_to_geodetic
@@ -297,7 +298,7 @@ class FineAdcs:
         if w < 1e-9:
             return r0, b0, s0
         r1, b1, s1 = self._grid(k + 1)
-        return (1.0 - w) * r0 + w * r1, (1.0 - w) * b0 + w * b1, (1.0 - w) * s0 + w * s1
+        return (*_between(w, r0, r1, b0, b1), (1.0 - w) * s0 + w * s1)
 
     def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
         hit = self._env_grid.get(k)
@@ -399,3 +400,10 @@ def dynamic_pressure_ratio(r_ecef_m: np.ndarray, r_eci_m: np.ndarray, v_eci_mps:
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:
     """Orbit rate |r × v|/|r|² (rad/s): the LVLH frame's."""
     return float(np.linalg.norm(cross3(r, v))) / float(r @ r)
+
+
+@njit(cache=True)
+def _between(w, r0, r1, b0, b1):
+    """Position and field interpolated at w in [0, 1) between two grid instants (compiled:
+    the same arithmetic as in numpy, six array operations a tracker reading)."""
+    return (1.0 - w) * r0 + w * r1, (1.0 - w) * b0 + w * b1

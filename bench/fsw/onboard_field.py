@@ -10,11 +10,12 @@ noise must cover.
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
 from bench.astro.frames import R3, R_ecef_eci, R_ecef_eci_gmst
 from bench.astro.time import Epoch
-from bench.geomag.models import load_field_model
+from bench.geomag.models import field_ecef_T, load_field_model
 
 
 @dataclass(frozen=True)
@@ -32,11 +33,14 @@ class OnboardField:
         self.year = model.at_year(epoch.decimal_year, allow_extrapolation=True)
         self._anchor: tuple[float, np.ndarray] | None = None
 
+    def _anchor_due(self, t_s: float) -> bool:
+        return self._anchor is None or abs(t_s - self._anchor[0]) > 60.0
+
     def R_ecef_eci(self, t_s: float) -> np.ndarray:
         """The onboard Earth rotation at t_s: the full model once a minute, in between its
         rotation about the pole at the Earth's rate, R3(ω Δt) R(t0) (1.5e-10 rad at 60 s:
         precession-nutation and the rate's change are that slow)."""
-        if self._anchor is None or abs(t_s - self._anchor[0]) > 60.0:
+        if self._anchor_due(t_s):
             e = self.epoch.plus_seconds(t_s)
             R = R_ecef_eci_gmst(e) if self.frame == "gmst" else R_ecef_eci(e)
             self._anchor = (t_s, R)
@@ -46,5 +50,21 @@ class OnboardField:
 
     def b_eci_T(self, t_s: float, r_eci_m: np.ndarray) -> np.ndarray:
         """Model field at onboard ECI position r (onboard frame), T."""
-        R = self.R_ecef_eci(t_s)
-        return R.T @ self.year.b_ecef_T(R @ r_eci_m)
+        r = np.asarray(r_eci_m, dtype=float)
+        if self._anchor_due(t_s):
+            R = self.R_ecef_eci(t_s)
+            return R.T @ self.year.b_ecef_T(R @ r)
+        w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
+        return _turned_field(w * (t_s - self._anchor[0]), self._anchor[1], r,
+                             *self.year.kernel_args())
+
+
+_R3 = njit(cache=True)(R3)
+
+
+@njit(cache=True)
+def _turned_field(angle_rad, R_anchor, r_eci_m, dipole, m_ecef_Am2, coef, dt_yr, nmax):
+    """`OnboardField.b_eci_T` between full Earth-model evaluations, compiled: the field at
+    ``R r`` in ECI with ``R = R3(angle) R_anchor``."""
+    R = _R3(angle_rad) @ R_anchor
+    return R.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, R @ r_eci_m)
