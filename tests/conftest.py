@@ -3,9 +3,15 @@
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from bench.sim import names
 from bench.sim.plant import load_spec, lock_wheels
+
+# The first example of a property test may compile a numba kernel (about a second, once per
+# machine: numba caches it on disk); hypothesis's per-example deadline would call that flaky.
+settings.register_profile("bench", deadline=None)
+settings.load_profile("bench")
 
 # Paper Table XVII: R3/Prox-1 principal moments of inertia (kg m^2), total with wheels.
 TABLE_XVII_KGM2 = np.diag([3.78, 3.80, 1.21])

@@ -239,3 +239,65 @@ def test_compiled_helpers_equal_the_python_ones_bit_for_bit():
         assert compiled.angle_between(u, v) == angle_between(u, v)
         small = u * 1e-9 if k % 3 == 0 else u / np.linalg.norm(u)  # both branches
         assert np.array_equal(compiled.q_from_rotvec(small), q_from_rotvec(small))
+        assert np.array_equal(compiled.q_normalize(b), q_normalize(b))
+
+
+def _ref_R_to_q(R):
+    """`R_to_q` as it was in Python (Shepperd), the compiled one's reference."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif k == 1:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif k == 2:
+        s = 2.0 * math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = q_normalize(np.array(q))
+    return -q if q[0] < 0.0 else q
+
+
+def _ref_euler321(q):
+    w, x, y, z = q_normalize(q)
+    r01, r02 = 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
+    r11, r12 = 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
+    r20, r21, r22 = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+    roll = math.atan2(r21, r22) if math.hypot(r21, r22) > 1e-12 else 0.0
+    c, s = math.cos(roll), math.sin(roll)
+    return np.array([roll, math.atan2(-r20, s * r21 + c * r22),
+                     math.atan2(-(c * r01 - s * r02), c * r11 - s * r12)])
+
+
+def _ref_R_eci_lvlh(r, v):
+    h = cross3(r, v)
+    nr, nh = math.sqrt(float(r @ r)), math.sqrt(float(h @ h))
+    z, y = -r / nr, -h / nh
+    return np.column_stack((cross3(y, z), y, z))
+
+
+def test_compiled_rotations_equal_their_python_definitions_bit_for_bit():
+    """`R_to_q`, `euler321_from_q`, `error_angles_321` and `frames.R_eci_lvlh` run compiled
+    (`bench.astro.compiled`); against the Python they were: the same doubles, all four
+    branches of Shepperd's method and the gimbal-lock branch included."""
+    from bench.astro.frames import R_eci_lvlh
+    rng = np.random.default_rng(13)
+    cases = [q / np.linalg.norm(q) for q in rng.normal(size=(3000, 4))]
+    cases += [np.array([1.0, 0, 0, 0]), np.array([0, 1.0, 0, 0]), np.array([0, 0, 1.0, 0]),
+              np.array([0, 0, 0, 1.0]), q_from_euler321(0.3, math.pi / 2, -0.2)]
+    branches = set()
+    for q in cases:
+        R = q_to_R(q)
+        branches.add(int(np.argmax([np.trace(R), R[0, 0], R[1, 1], R[2, 2]])))
+        assert np.array_equal(R_to_q(R), _ref_R_to_q(R))
+        assert np.array_equal(R_to_q(R.T), _ref_R_to_q(R.T))  # a transposed (F-order) view
+        assert np.array_equal(euler321_from_q(q), _ref_euler321(q))
+        q2 = cases[len(branches) * 7 % len(cases)]
+        assert np.array_equal(error_angles_321(q, q2), _ref_euler321(q_mul(q_conj(q), q2)))
+        r, v = rng.normal(size=3) * 7e6, rng.normal(size=3) * 7.6e3
+        assert np.array_equal(R_eci_lvlh(r, v), _ref_R_eci_lvlh(r, v))
+    assert branches == {0, 1, 2, 3}

@@ -307,3 +307,19 @@ def test_periodic_lqr_hold_is_entered_and_left_with_hysteresis():
     assert a.holding and cmd.note == ""
     cmd, _ = fly(4.0, 70.0)
     assert not a.holding and cmd.note.startswith("periodic-LQR hold left")
+
+
+def test_attitude_rate_errors_equal_their_numpy_definition_bit_for_bit():
+    """The PD law's errors run compiled; against the numpy helpers' expression, the same
+    doubles (both signs of q_e,w)."""
+    from bench.astro.quaternion import q_conj, q_mul, q_rotate
+    from bench.fsw.control.pd import attitude_rate_errors
+    rng = np.random.default_rng(14)
+    for _ in range(1000):
+        q_ref, q = (x / np.linalg.norm(x) for x in rng.normal(size=(2, 4)))
+        w, w_ref = rng.normal(size=(2, 3)) * 1e-3
+        q_e = q_mul(q_conj(q_ref), q)
+        want = (2.0 * np.sign(q_e[0] if q_e[0] != 0 else 1.0) * q_e[1:],
+                w - q_rotate(q_conj(q), w_ref))
+        for g, x in zip(attitude_rate_errors(q_ref, q, w, w_ref), want, strict=True):
+            assert np.array_equal(g, x)

@@ -322,3 +322,42 @@ def test_gated_attitude_update_leaves_the_state():
     nu = f.update_attitude(10.0, q_meas, np.diag([1e-8, 1e-8, 5e-8]))
     assert s.n_rejected == 1 and np.array_equal(s.q_eci_body, q0) and np.array_equal(s.P, P0)
     assert np.allclose(nu, [1.5, 0.0, 0.0], rtol=1e-12) and s.nis > FINE.gate_nis
+
+
+@pytest.mark.parametrize("normalize, bias", [(True, False), (False, False), (False, True)])
+def test_mag_innovation_equals_the_numpy_measurement_model_bit_for_bit(normalize, bias):
+    """`mag_innovation` against the numpy model it replaced in `MagMekf.update_mag`
+    (`predicted_field_body`, `measurement_jacobian`, ``S = H P Hᵀ + r I``), and
+    `reset_attitude` against ``q_normalize(q_mul(q, q_from_rotvec(δθ)))``: the same doubles."""
+    from bench.fsw.estimation.mag_mekf import measurement_jacobian, predicted_field_body
+    rng = np.random.default_rng(12)
+    n = 9 if bias else 6
+    sigma = 1.2e-7
+    for _ in range(300):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        b_model, b_meas = rng.normal(size=(2, 3)) * 3e-5
+        A = rng.normal(size=(n, n))
+        P = A @ A.T * 1e-3
+        beta = rng.normal(size=3) * 1e-7
+        nu, H, S, r, h, ok = k.mag_innovation(q, b_meas, b_model, P, sigma, normalize,
+                                              6 if bias else -1, beta, 2.0)
+        b_pred = predicted_field_body(q, b_model)
+        if normalize:
+            n_meas = math.sqrt(float(b_meas @ b_meas))
+            z, h_ref = b_meas / n_meas, b_pred / math.sqrt(float(b_pred @ b_pred))
+            r_ref = (sigma / n_meas) ** 2
+        else:
+            z, h_ref, r_ref = b_meas, b_pred, sigma ** 2
+        H_ref = measurement_jacobian(h_ref, n)
+        if bias:
+            H_ref[:, 6:9] = np.eye(3)
+            nu_ref = z - (h_ref + beta)
+        else:
+            nu_ref = z - h_ref
+        assert ok and r == r_ref
+        for got, want in ((nu, nu_ref), (H, H_ref), (h, h_ref),
+                          (S, H_ref @ P @ H_ref.T + r_ref * np.eye(3))):
+            assert np.array_equal(got, want)
+        d = rng.normal(size=3) * 1e-3
+        assert np.array_equal(k.reset_attitude(q, d), q_normalize(q_mul(q, q_from_rotvec(d))))

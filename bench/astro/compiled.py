@@ -2,10 +2,10 @@
 `bench.astro.vector`, for use inside compiled kernels (flight software and truth models
 alike; numba cannot call the numpy versions).
 
-Each is the same formula as its Python original; `q_mul`, `q_conj`, `q_rotate`,
-`q_from_rotvec`, `angle_between` and `cross3` keep its order of operations too, so they give
-the same doubles (tests/test_astro_quaternion.py checks them bit for bit). Quaternions are
-scalar-first Hamilton.
+Each is the same formula as its Python original in the same order of operations (dot
+products through BLAS, as numpy's), so they give the same doubles
+(tests/test_astro_quaternion.py checks them bit for bit); `q_normalize_summed` is the MEKF
+kernels' variant. Quaternions are scalar-first Hamilton.
 """
 
 import math
@@ -79,7 +79,17 @@ def q_from_rotvec(v):
 
 @njit(cache=True)
 def q_normalize(q):
-    """``q / |q|`` (`bench.astro.quaternion.q_normalize`; |q| summed in index order)."""
+    """``q / |q|`` (`bench.astro.quaternion.q_normalize`, |q| from the same dot product)."""
+    n = math.sqrt(q @ q)
+    if not (n > _TINY and math.isfinite(n)):
+        raise ValueError("cannot normalise a zero or non-finite quaternion")
+    return q / n
+
+
+@njit(cache=True)
+def q_normalize_summed(q):
+    """``q / |q|`` with |q|² summed in index order (the MEKF kernels' normalisation; it can
+    differ from `q_normalize` in the last bit, where BLAS's dot product rounds otherwise)."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if not (n > _TINY and math.isfinite(n)):
         raise ValueError("cannot normalise a zero or non-finite quaternion")
@@ -93,3 +103,73 @@ def angle_between(a, b):
     bx, by, bz = b[0], b[1], b[2]
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+
+
+@njit(cache=True)
+def R_eci_lvlh(r, v):
+    """Rotation LVLH -> ECI, columns the LVLH axes in ECI (`bench.astro.frames.R_eci_lvlh`)."""
+    h = cross3(r, v)
+    nr, nh = math.sqrt(r @ r), math.sqrt(h @ h)
+    if not (nr > 0.0 and nh > 0.0):
+        raise ValueError("LVLH is undefined for r = 0 or r parallel to v")
+    z = -r / nr
+    y = -h / nh
+    x = cross3(y, z)
+    R = np.empty((3, 3))
+    R[:, 0], R[:, 1], R[:, 2] = x, y, z
+    return R
+
+
+@njit(cache=True)
+def R_to_q(R):
+    """Unit quaternion (w >= 0) of a rotation matrix, Shepperd's method
+    (`bench.astro.quaternion.R_to_q`)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    k, best = 0, tr
+    for i in range(3):  # np.argmax: the first of equal maxima
+        if R[i, i] > best:
+            k, best = i + 1, R[i, i]
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + tr)  # s = 4w
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s])
+    elif k == 1:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])  # s = 4x
+        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s,
+                      (R[0, 2] + R[2, 0]) / s])
+    elif k == 2:
+        s = 2.0 * math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])  # s = 4y
+        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s,
+                      (R[1, 2] + R[2, 1]) / s])
+    else:
+        s = 2.0 * math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])  # s = 4z
+        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
+                      (R[1, 2] + R[2, 1]) / s, 0.25 * s])
+    q = q_normalize(q)
+    return -q if q[0] < 0.0 else q
+
+
+@njit(cache=True)
+def euler321_from_q(q):
+    """3-2-1 angles [roll, pitch, yaw] of q (`bench.astro.quaternion.euler321_from_q`)."""
+    qn = q_normalize(q)
+    w, x, y, z = qn[0], qn[1], qn[2], qn[3]
+    r01 = 2.0 * (x * y - w * z)
+    r02 = 2.0 * (x * z + w * y)
+    r11 = 1.0 - 2.0 * (x * x + z * z)
+    r12 = 2.0 * (y * z - w * x)
+    r20 = 2.0 * (x * z - w * y)
+    r21 = 2.0 * (y * z + w * x)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    roll = math.atan2(r21, r22) if math.hypot(r21, r22) > 1e-12 else 0.0
+    c, s = math.cos(roll), math.sin(roll)
+    yaw = math.atan2(-(c * r01 - s * r02), c * r11 - s * r12)
+    pitch = math.atan2(-r20, s * r21 + c * r22)
+    return np.array([roll, pitch, yaw])
+
+
+@njit(cache=True)
+def error_angles_321(q_ref, q_true):
+    """Per-axis errors, the 3-2-1 angles of ``q_ref⁻¹ ⊗ q_true``
+    (`bench.astro.quaternion.error_angles_321`)."""
+    return euler321_from_q(q_mul(q_conj(q_ref), q_true))

@@ -14,6 +14,7 @@ import math
 import erfa
 import numpy as np
 
+from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
 from bench.astro.gmst import gmst_paper_rad
 from bench.astro.time import Epoch, erfa_call
@@ -163,15 +164,10 @@ def R_eci_lvlh(r_eci_m, v_eci_mps) -> np.ndarray:
     which swaps x and y): z = -r̂ (nadir), y = -(r × v)/|r × v| (negative orbit normal),
     x = y × z (along-track; equal to v̂ on a circular orbit).
     """
-    r = np.asarray(r_eci_m, dtype=float)
-    h = cross3(r, np.asarray(v_eci_mps, dtype=float))
-    nr, nh = math.sqrt(float(r @ r)), math.sqrt(float(h @ h))
-    if not (nr > 0.0 and nh > 0.0):
-        raise ValueError("LVLH is undefined for r = 0 or r parallel to v")
-    z = -r / nr
-    y = -h / nh
-    x = cross3(y, z)
-    return np.column_stack((x, y, z))
+    r, v = np.asarray(r_eci_m, dtype=float), np.asarray(v_eci_mps, dtype=float)
+    if r.shape != (3,) or v.shape != (3,):
+        raise ValueError(f"R_eci_lvlh needs 3-vectors, got shapes {r.shape}, {v.shape}")
+    return compiled.R_eci_lvlh(r, v)  # the same arithmetic, compiled (bench.astro.compiled)
 
 
 def w_lvlh_eci_eci_radps(r_eci_m, v_eci_mps, a_eci_mps2=None) -> np.ndarray:

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from bench.astro import compiled
 from bench.astro.vector import floats
 
 _TINY = 1e-12
@@ -94,22 +95,9 @@ def R_to_q(R_a_b: np.ndarray) -> np.ndarray:
     largest of trace, R00, R11, R22 to avoid dividing by a small number.
     """
     R = np.asarray(R_a_b, dtype=float)
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
-    if k == 0:
-        s = 2.0 * math.sqrt(1.0 + tr)  # s = 4w
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif k == 1:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])  # s = 4x
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif k == 2:
-        s = 2.0 * math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])  # s = 4y
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])  # s = 4z
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = q_normalize(np.array(q))
-    return -q if q[0] < 0.0 else q
+    if R.shape != (3, 3):
+        raise ValueError(f"R_to_q needs a 3x3 matrix, got shape {R.shape}")
+    return compiled.R_to_q(R)  # compiled, the same arithmetic (bench.astro.compiled)
 
 
 def q_from_axis_angle(axis: np.ndarray, angle_rad: float) -> np.ndarray:
@@ -185,19 +173,7 @@ def euler321_from_q(q_ref_x: np.ndarray) -> np.ndarray:
     even next to gimbal lock (|θ| → π/2), where roll and yaw are individually ill-defined
     (there roll is set to 0 and yaw takes the whole rotation about z).
     """
-    w, x, y, z = q_normalize(q_ref_x)
-    r01 = 2.0 * (x * y - w * z)
-    r02 = 2.0 * (x * z + w * y)
-    r11 = 1.0 - 2.0 * (x * x + z * z)
-    r12 = 2.0 * (y * z - w * x)
-    r20 = 2.0 * (x * z - w * y)
-    r21 = 2.0 * (y * z + w * x)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    roll = math.atan2(r21, r22) if math.hypot(r21, r22) > 1e-12 else 0.0
-    c, s = math.cos(roll), math.sin(roll)
-    yaw = math.atan2(-(c * r01 - s * r02), c * r11 - s * r12)
-    pitch = math.atan2(-r20, s * r21 + c * r22)
-    return np.array([roll, pitch, yaw])
+    return compiled.euler321_from_q(_quaternion(q_ref_x))  # the same arithmetic, compiled
 
 
 def error_angles_321(q_ref: np.ndarray, q_true: np.ndarray) -> np.ndarray:
@@ -208,7 +184,14 @@ def error_angles_321(q_ref: np.ndarray, q_true: np.ndarray) -> np.ndarray:
     is the desired attitude (control error) or the estimate (determination error). So
     ``q_err`` maps true-body components to reference-body components.
     """
-    return euler321_from_q(q_mul(q_conj(q_ref), q_true))
+    return compiled.error_angles_321(_quaternion(q_ref), _quaternion(q_true))
+
+
+def _quaternion(q) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (4,):
+        raise ValueError(f"expected a quaternion [w, x, y, z], got shape {q.shape}")
+    return q
 
 
 def q_to_xyzw(q: np.ndarray) -> np.ndarray:

@@ -9,8 +9,9 @@ linear design carries over). The sign flip picks the shorter rotation.
 """
 
 import numpy as np
+from numba import njit
 
-from bench.astro.quaternion import q_conj, q_mul, q_rotate
+from bench.astro import compiled
 
 
 def attitude_rate_errors(q_eci_ref: np.ndarray, q_eci_body: np.ndarray,
@@ -18,9 +19,16 @@ def attitude_rate_errors(q_eci_ref: np.ndarray, q_eci_body: np.ndarray,
                          ) -> tuple[np.ndarray, np.ndarray]:
     """(2 sgn(q_e,w) q_e,vec, ω̂ − ω_ref in body axes): the error angles (first order) and
     the rate relative to the reference."""
-    q_e = q_mul(q_conj(q_eci_ref), q_eci_body)
+    return _errors(*(np.asarray(x, dtype=float) for x in (q_eci_ref, q_eci_body, w_body_radps,
+                                                         w_ref_eci_radps)))
+
+
+@njit(cache=True)
+def _errors(q_ref, q, w, w_ref):
+    """`attitude_rate_errors`, compiled (the same arithmetic as with the numpy helpers)."""
+    q_e = compiled.q_mul(compiled.q_conj(q_ref), q)
     angle_vec = 2.0 * np.sign(q_e[0] if q_e[0] != 0 else 1.0) * q_e[1:]
-    return angle_vec, w_body_radps - q_rotate(q_conj(q_eci_body), w_ref_eci_radps)
+    return angle_vec, w - compiled.q_rotate(compiled.q_conj(q), w_ref)
 
 
 def pd_torque(q_eci_ref: np.ndarray, q_eci_body: np.ndarray, w_body_radps: np.ndarray,

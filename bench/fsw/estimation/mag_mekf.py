@@ -60,7 +60,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_normalize, q_rotate, q_to_rotvec
+from bench.astro.quaternion import q_conj, q_mul, q_normalize, q_rotate, q_to_rotvec
 from bench.astro.vector import cross3
 from bench.fsw.estimation import mekf_kernels as kernels
 from bench.fsw.estimation.mekf_kernels import discretize, expm_taylor, skew
@@ -541,24 +541,13 @@ class MagMekf:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
         c = self.config
-        b_meas = np.asarray(b_meas_body_T, dtype=float)
-        b_pred = predicted_field_body(s.q_eci_body, np.asarray(b_model_eci_T, dtype=float))
-        if c.normalize_field:
-            n_meas = math.sqrt(float(b_meas @ b_meas))
-            n_pred = math.sqrt(float(b_pred @ b_pred))
-            if n_meas <= 0.0 or n_pred <= 0.0:
-                raise ValueError("cannot normalise a zero field vector")
-            z, h_pred = b_meas / n_meas, b_pred / n_pred
-            r = (c.mag_noise_T / n_meas) ** 2
-        else:
-            z, h_pred, r = b_meas, b_pred, c.mag_noise_T ** 2
-        H = measurement_jacobian(h_pred, c.n_state)
-        if c.mag_bias_slice is not None:  # b_meas = R(q)ᵀ b_model + β + noise
-            H[:, c.mag_bias_slice] = np.eye(3)
-            nu = z - (h_pred + s.mag_bias_T)
-        else:
-            nu = z - h_pred
-        S = H @ s.P @ H.T + r * np.eye(3)
+        bias_col = -1 if c.mag_bias_slice is None else c.mag_bias_slice.start
+        nu, H, S, r, h_pred, ok = kernels.mag_innovation(
+            s.q_eci_body, np.asarray(b_meas_body_T, dtype=float),
+            np.asarray(b_model_eci_T, dtype=float), s.P, c.mag_noise_T, c.normalize_field,
+            bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, 2.0)
+        if not ok:
+            raise ValueError("cannot normalise a zero field vector")
         if c.linearization_noise:
             S = S + linearization_noise(h_pred, s.P[0:3, 0:3])
         return self._correct(nu, H, S, r * np.eye(3))
@@ -598,7 +587,7 @@ class MagMekf:
             s.n_rejected += 1
             self._guard(nis)
             return nu.copy()
-        s.q_eci_body = q_normalize(q_mul(s.q_eci_body, q_from_rotvec(dx[0:3])))
+        s.q_eci_body = kernels.reset_attitude(s.q_eci_body, dx[0:3])
         s.w_body_radps = s.w_body_radps + dx[3:6]
         s.P = P
         self._reset_extra_states(dx)

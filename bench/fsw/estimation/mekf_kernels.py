@@ -27,7 +27,8 @@ from bench.astro.compiled import cross3 as _cross
 from bench.astro.compiled import q_conj as _conj
 from bench.astro.compiled import q_from_rotvec as _from_rotvec
 from bench.astro.compiled import q_mul as _mul
-from bench.astro.compiled import q_normalize as _normalize
+from bench.astro.compiled import q_normalize as _normalize_dot
+from bench.astro.compiled import q_normalize_summed as _normalize
 from bench.astro.compiled import q_rotate as _rotate
 from bench.astro.compiled import q_to_rotvec as _to_rotvec
 from bench.astro.constants import MU_EARTH_M3PS2
@@ -232,3 +233,38 @@ def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, g
         return nu, nis, False, dx, q_eci_body, w_body_radps, P
     q = _normalize(_mul(q_eci_body, _from_rotvec(dx[0:3])))
     return nu, nis, True, dx, q, w_body_radps + dx[3:6], P
+
+
+@njit(cache=True)
+def mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize, mag_bias_col, mag_bias,
+                   two):
+    """The magnetometer update's measurement model (`mag_mekf.MagMekf.update_mag`): the
+    predicted field ``b̂ = R(q̂)ᵀ b_model``, with ``normalize`` both fields as unit vectors and
+    ``r = (σ/|b_meas|)²`` (else ``r = σ²``), ``H = [[b̂×], 0(, I at the magnetometer-bias
+    columns)]``, the innovation ν and ``S = H P Hᵀ + r I`` (before the linearisation noise).
+    Returns (ν, H, S, r, b̂ as used in H, ok); ok False for a zero field. ``two`` is 2.0, an
+    argument so that the squares stay libm's ``pow`` as in Python."""
+    b_pred = _rotate(_conj(q), b_model_eci)
+    if normalize:
+        n_meas = math.sqrt(b_meas @ b_meas)
+        n_pred = math.sqrt(b_pred @ b_pred)
+        if n_meas <= 0.0 or n_pred <= 0.0:
+            return b_meas, np.zeros((3, P.shape[0])), np.zeros((3, 3)), 0.0, b_pred, False
+        z, h_pred = b_meas / n_meas, b_pred / n_pred
+        r = math.pow(mag_noise_T / n_meas, two)
+    else:
+        z, h_pred, r = b_meas, b_pred, math.pow(mag_noise_T, two)
+    H = np.zeros((3, P.shape[0]))
+    H[:, 0:3] = skew(h_pred)
+    if mag_bias_col >= 0:  # b_meas = R(q)ᵀ b_model + β + noise
+        H[:, mag_bias_col:mag_bias_col + 3] = np.eye(3)
+        nu = z - (h_pred + mag_bias)
+    else:
+        nu = z - h_pred
+    return nu, H, H @ P @ H.T + r * np.eye(3), r, h_pred, True
+
+
+@njit(cache=True)
+def reset_attitude(q, dtheta_rad):
+    """The multiplicative reset ``q̂ ← normalize(q̂ ⊗ δq(δθ))``."""
+    return _normalize_dot(_mul(q, _from_rotvec(dtheta_rad)))
