@@ -13,6 +13,7 @@ Sources of expected values (none computed with this code):
 
 import math
 
+import erfa
 import pytest
 
 from bench.astro.gmst import gmst82_rad, gmst_paper_rad
@@ -209,3 +210,12 @@ def test_erfa_call_is_the_wrapper():
         assert tuple(erfa_call(name, *args)) == tuple(getattr(erfa, name)(*args)), name
     with pytest.warns(erfa.ErfaWarning, match="dubious year"):
         erfa_call("utctai", 2.0e6, 0.5)
+
+
+def test_tai_is_kept_on_the_instance_without_changing_equality():
+    """`Epoch.tai` is ERFA's utctai, computed once per instance; the cache is no field, so
+    an epoch that has converted equals (and hashes like) one that has not."""
+    a, b = Epoch.from_iso("2016-12-31T23:59:59.5Z"), Epoch.from_iso("2016-12-31T23:59:59.5Z")
+    t1, t2 = erfa.utctai(a.jd1_utc, a.jd2_utc)
+    assert a.tai() == (float(t1), float(t2)) and a.tai() is a.tai()
+    assert a == b and hash(a) == hash(b) and repr(a) == repr(b)

@@ -96,3 +96,19 @@ def _density_ref(h):
         i -= 1
     h0, rho0, H = BANDS_SI[i]
     return rho0 * math.exp(-(h - h0) / H)
+
+
+def test_a_scenario_flies_in_the_dipole_field_model():
+    """`field_model = "dipole"` reaches the loop (FieldModel.at_year used to fail on the
+    dipole, which has no coefficient pieces) and gives the dipole's field: |B| at 500 km
+    between the dipole's equatorial and polar values, B0 (R/r)³ and 2 B0 (R/r)³."""
+    from pathlib import Path
+
+    from bench.scenario.loader import load_scenario
+    from bench.sim.loop import Simulation
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "coarse_detumble_v1.toml"
+    s = load_scenario(path, ['environment.field_model="dipole"'], duration_s=60.0)
+    result = Simulation(s, str(path)).run()
+    b = np.linalg.norm(np.asarray(result.history.columns["b_eci_T"]), axis=1)
+    b0, ratio = 29.4e-6, (6371.2e3 / 6878.0e3) ** 3  # IGRF-14 g10 ~ -29.4 µT at 2025
+    assert np.all((0.95 * b0 * ratio < b) & (b < 2.05 * b0 * ratio))

@@ -146,9 +146,14 @@ class Epoch:
 
     # ---- time scales --------------------------------------------------------------
     def tai(self) -> tuple[float, float]:
-        """TAI as a split Julian date (``erfa.utctai``)."""
-        t1, t2 = erfa_call("utctai", self.jd1_utc, self.jd2_utc)
-        return float(t1), float(t2)
+        """TAI as a split Julian date (``erfa.utctai``; kept on the instance: a run's start
+        epoch is converted at every `plus_seconds`)."""
+        tai = self.__dict__.get("_tai")
+        if tai is None:
+            t1, t2 = erfa_call("utctai", self.jd1_utc, self.jd2_utc)
+            tai = (float(t1), float(t2))
+            object.__setattr__(self, "_tai", tai)  # a cache, not a field: eq and hash ignore it
+        return tai
 
     def tt(self) -> tuple[float, float]:
         """TT as a split Julian date (``erfa.utctai`` then ``erfa.taitt``)."""
