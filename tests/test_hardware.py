@@ -948,3 +948,45 @@ def test_gps_arithmetic_equals_its_numpy_definition_bit_for_bit():
         rf, vf = gm._fix(r, v, b[0], b[1], b[2], b[3], e)
         assert np.array_equal(rf, r + b[0] + b[1] + e[:3])
         assert np.array_equal(vf, v + b[2] + b[3] + e[3:])
+
+
+def test_magnetometer_digitisation_equals_numpy_clip_and_round_bit_for_bit():
+    """`magnetometer._digitised` against ``np.clip(np.round(b / lsb), -half, half - 1) lsb``
+    (and ``np.clip(b, ±range)`` without an ADC): the same doubles, exact ties, saturation and
+    NaN included."""
+    from bench.hardware import magnetometer as mm
+    cfg = MagnetometerConfig()
+    lsb, half, rng_T = cfg.lsb_T, 2 ** (cfg.adc_bits - 1), cfg.range_T
+    rng = np.random.default_rng(15)
+    cases = list(rng.normal(size=(2000, 3)) * 6e-5)  # some beyond ±100 µT
+    cases += [np.array([0.5, -1.5, 2.5]) * lsb, np.array([np.nan, 0.0, -0.0])]
+    for b in cases:
+        out, sat = mm._digitised(b, rng_T, cfg.adc_bits, lsb)
+        want = np.clip(np.round(b / lsb), -half, half - 1) * lsb
+        assert out.tobytes() == want.tobytes() and sat == bool(np.any(np.abs(b) > rng_T))
+        out, _ = mm._digitised(b, rng_T, 0, 0.0)
+        assert out.tobytes() == np.clip(b, -rng_T, rng_T).tobytes()
+
+
+def test_rod_target_equals_its_numpy_definition_bit_for_bit():
+    """`torque_rods._target` (saturation, PWM resolution, reversed and dead rods) against the
+    numpy code it replaced: the same doubles."""
+    from bench.hardware import torque_rods as tr
+    rng = np.random.default_rng(16)
+    for k in range(2000):
+        m_cmd = rng.normal(size=3) * 10.0 ** rng.uniform(-1, 2)
+        m_max, clip, pwm, levels = 10.0, k % 2 == 0, k % 3 != 0, (0, 8, 100)[k % 3]
+        rev, dead = rng.uniform(size=3) < 0.2, rng.uniform(size=3) < 0.2
+        if clip:
+            m = np.clip(m_cmd, -m_max, m_max)
+        else:
+            peak = float(np.max(np.abs(m_cmd)))
+            m = m_cmd * (m_max / peak) if peak > m_max else m_cmd.copy()
+        if pwm:
+            d = np.abs(m) / m_max
+            if levels:
+                d = np.round(d * levels) / levels
+            m = np.sign(m) * d * m_max
+        want = np.where(dead, 0.0, np.where(rev, -m, m))
+        got = tr._target(m_cmd, m_max, clip, pwm, levels, rev, dead)
+        assert got.tobytes() == want.tobytes()

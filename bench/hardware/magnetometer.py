@@ -156,6 +156,23 @@ def _sensed(q_eci_body, b_eci_T, rod_moments, rod_pos, rod_axis, mag_pos, coupli
     return earth, b_true, scale_misalignment @ b_true + bias_T + bias_jump_T
 
 
+@njit(cache=True)
+def _digitised(b, range_T, adc_bits, lsb_T):
+    """The reading as the ADC gives it: with ``adc_bits``, ``clip(round(b/lsb), -2^(n-1),
+    2^(n-1) - 1) lsb`` (ties to even), else clipped to ±range; and whether |b| exceeded the
+    range on any axis."""
+    saturated = False
+    out = np.empty(3)
+    for i in range(3):
+        saturated = saturated or abs(b[i]) > range_T
+        if adc_bits:
+            half = 2.0 ** (adc_bits - 1)
+            out[i] = np.minimum(np.maximum(np.rint(b[i] / lsb_T), -half), half - 1.0) * lsb_T
+        else:
+            out[i] = np.minimum(np.maximum(b[i], -range_T), range_T)  # np.clip, NaN kept
+    return out, saturated
+
+
 class Magnetometer(SensorModel):
     """MAG-3 model: ``Magnetometer(config, rng, geometry=None)`` (geometry from the model).
 
@@ -182,12 +199,7 @@ class Magnetometer(SensorModel):
             self._C, self._coupled, c.rod_contamination, self._M, self._bias, self._bias_jump)
         if c.noise_T > 0.0:
             b = b + c.noise_T * self.rng.standard_normal(3)
-        saturated = bool(np.any(np.abs(b) > c.range_T))
-        if c.adc_bits:
-            half = 2 ** (c.adc_bits - 1)
-            b = np.clip(np.round(b / c.lsb_T), -half, half - 1) * c.lsb_T
-        else:
-            b = np.clip(b, -c.range_T, c.range_T)
+        b, saturated = _digitised(b, c.range_T, c.adc_bits, c.lsb_T)
         msg = MagnetometerReading(t_s=truth.t_s, b_sensor_T=b, valid=True)
         return msg, {"b_sensor_T": b_true, "earth_b_sensor_T": earth,
                      "saturated": saturated}, Status.OK

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
+from numba import njit
 
 from bench.astro.vector import cross3
 from bench.hardware.common import require, vec
@@ -69,15 +70,23 @@ class TorqueRodConfig:
         object.__setattr__(self, "saturation", Saturation(self.saturation))
 
 
-def saturate(m_cmd_Am2: np.ndarray, m_max_Am2: float,
-             how: Saturation = Saturation.SCALE) -> np.ndarray:
-    """Limit a dipole command to ±m_max per axis: scaled as a whole (direction kept) or
-    clipped per axis."""
-    m = np.asarray(m_cmd_Am2, dtype=float)
-    if how is Saturation.CLIP:
-        return np.clip(m, -m_max_Am2, m_max_Am2)
-    peak = float(np.max(np.abs(m))) if m.size else 0.0
-    return m * (m_max_Am2 / peak) if peak > m_max_Am2 else m.copy()
+@njit(cache=True)
+def _target(m_cmd, m_max, clip, pwm, pwm_levels, reversed_, dead):
+    """`TorqueRods.target_for` before stuck rods, compiled: the limit ±m_max per axis
+    (clipped per axis, or the whole vector scaled, its direction kept), the PWM duty's
+    resolution, reversed and dead rods."""
+    if clip:
+        m = np.minimum(np.maximum(m_cmd, -m_max), m_max)
+    else:
+        peak = np.max(np.abs(m_cmd))
+        m = m_cmd * (m_max / peak) if peak > m_max else m_cmd.copy()
+    if pwm:
+        d = np.abs(m) / m_max
+        if pwm_levels:
+            d = np.rint(d * pwm_levels) / pwm_levels
+        m = np.sign(m) * d * m_max
+    m = np.where(reversed_, -m, m)
+    return np.where(dead, 0.0, m)
 
 
 class TorqueRods:
@@ -135,14 +144,9 @@ class TorqueRods:
     def target_for(self, m_cmd_body_Am2: np.ndarray) -> np.ndarray:
         """The target a command would give (limits, PWM, faults), without applying it."""
         c = self.config
-        m = saturate(vec(m_cmd_body_Am2, 3, "dipole command"), c.max_dipole_Am2, c.saturation)
-        if c.pwm_period_s > 0.0:
-            d = np.abs(m) / c.max_dipole_Am2
-            if c.pwm_levels:
-                d = np.round(d * c.pwm_levels) / c.pwm_levels
-            m = np.sign(m) * d * c.max_dipole_Am2
-        m = np.where(self._reversed, -m, m)
-        m = np.where(self._dead, 0.0, m)
+        m = _target(vec(m_cmd_body_Am2, 3, "dipole command"), c.max_dipole_Am2,
+                    c.saturation is Saturation.CLIP, c.pwm_period_s > 0.0, c.pwm_levels,
+                    self._reversed, self._dead)
         for axis, held in self._stuck.items():
             m[axis] = held
         return m

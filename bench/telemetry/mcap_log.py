@@ -59,6 +59,22 @@ def media_type_for(name: str) -> str:
     return _MEDIA_TYPES.get(os.path.splitext(name)[1].lower(), "application/octet-stream")
 
 
+class _Sink:
+    """The file as the MCAP writer sees it, noting when it writes: asking the file for its
+    position after every message instead costs a system call (``tell`` seeks the OS file)."""
+
+    def __init__(self, file: Any) -> None:
+        self._file = file
+        self.wrote = False
+
+    def write(self, data: bytes) -> int:
+        self.wrote = True
+        return self._file.write(data)
+
+    def tell(self) -> int:
+        return self._file.tell()
+
+
 class McapLog:
     """Write one run's telemetry to an MCAP file, incrementally.
 
@@ -87,9 +103,10 @@ class McapLog:
             raise ValueError(f"topics {sorted(reserved)} are reserved for transforms and events")
         self._classes = build_messages(channels)
         self._file = open(self.path, "wb")  # closed by close()
+        self._sink = _Sink(self._file)
         self._closed = False
         try:
-            self._writer = _McapWriter(self._file, chunk_size=chunk_size, compression=compression)
+            self._writer = _McapWriter(self._sink, chunk_size=chunk_size, compression=compression)
             self._writer.start(
                 profile="", library=f"prox1-bench/{__version__} {LIBRARY_IDENTIFIER}"
             )
@@ -110,7 +127,7 @@ class McapLog:
             self._register(TF_TOPIC, FrameTransform)
             self._register(EVENTS_TOPIC, Log)
             self._file.flush()
-            self._written = self._file.tell()
+            self._sink.wrote = False
         except BaseException:
             self._file.close()
             self._closed = True
@@ -154,10 +171,9 @@ class McapLog:
         )
         # The MCAP writer writes to the file only when a chunk is full; push that chunk to the
         # OS at once, so a process that dies leaves every finished chunk on disk.
-        pos = self._file.tell()
-        if pos != self._written:
+        if self._sink.wrote:
             self._file.flush()
-            self._written = pos
+            self._sink.wrote = False
 
     def write(self, topic: str, t_unix_ns: int, values: Mapping[str, Any]) -> None:
         """Log one message on a declared channel (see :func:`~bench.telemetry.schema.fill`)."""
@@ -202,7 +218,7 @@ class McapLog:
         if not self._closed:
             self._writer.flush()
             self._file.flush()
-            self._written = self._file.tell()
+            self._sink.wrote = False
 
     def close(self) -> None:
         """Write the last chunk, the summary and the index, and close the file (idempotent)."""
