@@ -274,6 +274,21 @@ def test_two_plants_step_side_by_side():
     assert np.linalg.norm(a.r_eci_m - b.r_eci_m) > 1e3
 
 
+def test_bus_state_is_the_properties_bit_for_bit():
+    """`Plant.bus_state` (one compiled call) gives the properties' doubles, across
+    re-centrings of the co-moving frame."""
+    p = Plant()
+    p.reset_keyframe()
+    p.set_bus_state([7e6, 1e3, -2e3], [3.0, 7.5e3, 10.0], [0.5, 0.5, -0.5, 0.5],
+                    [0.01, 0.02, -0.03])
+    p.set_wheel_speed([10.0, -20.0, 30.0])
+    for _ in range(25):
+        p.step(17)
+        for got, want in zip(p.bus_state(), (p.r_eci_m, p.v_eci_mps, p.q_eci_body,
+                                             p.w_body_radps, p.wheel_speed_radps), strict=True):
+            assert got.tobytes() == want.tobytes()
+
+
 def test_released_plant_frees_its_slot():
     from bench.sim import gravity_kernel as gk
 

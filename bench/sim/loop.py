@@ -207,7 +207,8 @@ class Simulation:
 
     def _update_environment(self, t_s: float) -> None:
         p = self.plant
-        sample = self.env_stage.update(t_s, p.r_eci_m, p.v_eci_mps, p.q_eci_body)
+        r, v, q, _, _ = p.bus_state()
+        sample = self.env_stage.update(t_s, r, v, q)
         d = sample.disturbances
         self._dist_body_Nm = np.zeros(3) if d is None else d.total_body_Nm
         p.set_disturbance_torque(self._dist_body_Nm)
@@ -216,9 +217,9 @@ class Simulation:
         if self._truth_cache is not None and self._truth_cache[0] == t_s:
             return self._truth_cache[1]
         p, env = self.plant, self.env_stage
+        r, v, q, w, ws = p.bus_state()
         truth = Truth(
-            t_s=t_s, r_eci_m=p.r_eci_m, v_eci_mps=p.v_eci_mps, q_eci_body=p.q_eci_body,
-            w_body_radps=p.w_body_radps, wheel_speed_radps=p.wheel_speed_radps,
+            t_s=t_s, r_eci_m=r, v_eci_mps=v, q_eci_body=q, w_body_radps=w, wheel_speed_radps=ws,
             sun_eci_m=env.sample.sun_eci_m, sunlit=env.sample.sunlit,
             r_cubesat_eci_m=p.r_cubesat_eci_m if p.cubesat_id >= 0 else None,
             rod_moment_body_Am2=self.devices.rods.moment_body_Am2,

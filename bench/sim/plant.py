@@ -26,7 +26,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from numba import cfunc, types
+from numba import cfunc, njit, types
 
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
 from bench.astro.vector import cross3
@@ -309,6 +309,13 @@ class Plant:
     def v_eci_mps(self) -> np.ndarray:
         return self._origin_now()[1] + self.data.qvel[self._bus_v:self._bus_v + 3]
 
+    def bus_state(self) -> tuple[np.ndarray, ...]:
+        """(`r_eci_m`, `v_eci_mps`, `q_eci_body`, `w_body_radps`, `wheel_speed_radps`) in one
+        compiled call, the same doubles as the properties."""
+        d = self.data
+        return _bus_state(d.qpos, d.qvel, self._params, d.time, self._bus_q, self._bus_v,
+                          self._wheel_v)
+
     @property
     def q_eci_body(self) -> np.ndarray:
         return self.data.qpos[self._bus_q + 3:self._bus_q + 7].copy()
@@ -405,3 +412,14 @@ class Plant:
             mujoco.mj_step(self.model, self.data, nstep=k)
             self.since_rebase[0] += k
             n -= k
+
+
+@njit(cache=True)
+def _bus_state(qpos, qvel, params, time_s, bus_q, bus_v, wheel_v):
+    """`Plant.bus_state`: the co-moving origin ``r0 + v0 (t − t0)`` plus the bus's world
+    position, ``v0`` plus its world velocity, its attitude, rate and the wheel speeds."""
+    r0 = params[gk.P_ORIGIN_R:gk.P_ORIGIN_R + 3]
+    v0 = params[gk.P_ORIGIN_V:gk.P_ORIGIN_V + 3]
+    return (r0 + v0 * (time_s - params[gk.P_ORIGIN_T]) + qpos[bus_q:bus_q + 3],
+            v0.copy() + qvel[bus_v:bus_v + 3], qpos[bus_q + 3:bus_q + 7].copy(),
+            qvel[bus_v + 3:bus_v + 6].copy(), qvel[wheel_v])
