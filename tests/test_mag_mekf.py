@@ -670,8 +670,8 @@ def test_block_reset_and_noise_changes():
 def test_linearization_noise_is_the_covariance_of_the_second_order_term():
     """Sampled: the quadratic term of R(δq)ᵀ b̂ = b̂ + b̂ × δθ + ½ δθ × (δθ × b̂) + ... for
     δθ ~ N(0, P) has the covariance the function gives (Isserlis' theorem for Gaussian fourth
-    moments: Cov(δθᵀ M_i δθ, δθᵀ M_j δθ) = 2 tr(M_i P M_j P)). And the stacked numpy form
-    equals the per-component form of the definition bit for bit."""
+    moments: Cov(δθᵀ M_i δθ, δθᵀ M_j δθ) = 2 tr(M_i P M_j P)). And the compiled form
+    equals the per-component form of the definition in numpy bit for bit."""
     rng = np.random.default_rng(7)
     b = np.array([2.1e-5, -0.7e-5, 3.3e-5])
     L = rng.normal(size=(3, 3)) * 0.2

@@ -327,9 +327,14 @@ def test_gated_attitude_update_leaves_the_state():
 @pytest.mark.parametrize("normalize, bias", [(True, False), (False, False), (False, True)])
 def test_mag_innovation_equals_the_numpy_measurement_model_bit_for_bit(normalize, bias):
     """`mag_innovation` against the numpy model it replaced in `MagMekf.update_mag`
-    (`predicted_field_body`, `measurement_jacobian`, ``S = H P Hᵀ + r I``), and
+    (`predicted_field_body`, `measurement_jacobian`, ``S = H P Hᵀ + r I``, plus the
+    linearisation noise, itself held to its numpy definition in tests/test_mag_mekf.py), and
     `reset_attitude` against ``q_normalize(q_mul(q, q_from_rotvec(δθ)))``: the same doubles."""
-    from bench.fsw.estimation.mag_mekf import measurement_jacobian, predicted_field_body
+    from bench.fsw.estimation.mag_mekf import (
+        linearization_noise,
+        measurement_jacobian,
+        predicted_field_body,
+    )
     rng = np.random.default_rng(12)
     n = 9 if bias else 6
     sigma = 1.2e-7
@@ -340,8 +345,10 @@ def test_mag_innovation_equals_the_numpy_measurement_model_bit_for_bit(normalize
         A = rng.normal(size=(n, n))
         P = A @ A.T * 1e-3
         beta = rng.normal(size=3) * 1e-7
-        nu, H, S, r, h, ok = k.mag_innovation(q, b_meas, b_model, P, sigma, normalize,
-                                              6 if bias else -1, beta, 2.0)
+        nu, H, S, r, ok = k.mag_innovation(q, b_meas, b_model, P, sigma, normalize,
+                                           6 if bias else -1, beta, False, 2.0)
+        S_lin = k.mag_innovation(q, b_meas, b_model, P, sigma, normalize, 6 if bias else -1,
+                                 beta, True, 2.0)[2]
         b_pred = predicted_field_body(q, b_model)
         if normalize:
             n_meas = math.sqrt(float(b_meas @ b_meas))
@@ -356,8 +363,9 @@ def test_mag_innovation_equals_the_numpy_measurement_model_bit_for_bit(normalize
         else:
             nu_ref = z - h_ref
         assert ok and r == r_ref
-        for got, want in ((nu, nu_ref), (H, H_ref), (h, h_ref),
-                          (S, H_ref @ P @ H_ref.T + r_ref * np.eye(3))):
+        S_ref = H_ref @ P @ H_ref.T + r_ref * np.eye(3)
+        for got, want in ((nu, nu_ref), (H, H_ref), (S, S_ref),
+                          (S_lin, S_ref + linearization_noise(h_ref, P[0:3, 0:3]))):
             assert np.array_equal(got, want)
         d = rng.normal(size=3) * 1e-3
         assert np.array_equal(k.reset_attitude(q, d), q_normalize(q_mul(q, q_from_rotvec(d))))

@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
@@ -395,8 +396,7 @@ class CoarseAdcs:
             st = f.state
             if st.n_covariance_resets != resets and not self._noise_switched:
                 self._hold_torque_bias(f)  # the divergence guard's P0 released the held states
-            return bool(np.all(np.isfinite(st.q_eci_body)) and np.all(np.isfinite(st.P))
-                        and np.all(np.isfinite(st.w_body_radps)))
+            return _all_finite(st.q_eci_body, st.P, st.w_body_radps)
         except (ValueError, np.linalg.LinAlgError):
             return False
 
@@ -543,3 +543,9 @@ class CoarseAdcs:
 
     def _estimate(self, t: float) -> Estimate | None:
         return estimate_message(self.mekf.state, self.nav, t)
+
+
+@njit(cache=True)
+def _all_finite(q, P, w):
+    """A filter's state and covariance are finite (its divergence test, once a reading)."""
+    return np.isfinite(q).all() and np.isfinite(P).all() and np.isfinite(w).all()

@@ -272,16 +272,8 @@ def linearization_noise(b_pred_body: np.ndarray, P_att: np.ndarray) -> np.ndarra
     ~|b̂| σθ² (≈ 0.4 nT at σθ = 0.2°) after convergence, but keeps a 90° lost-in-space
     start from collapsing P on the first, badly linearised, updates.
     """
-    b = np.asarray(b_pred_body, dtype=float)
-    E = _EYE3  # rows e_i; the three M_i stacked, M[i, r, c]
-    M = 0.25 * (b[None, :, None] * E[:, None, :] + E[:, :, None] * b[None, None, :]) \
-        - 0.5 * b[:, None, None] * E[None]
-    A = M @ P_att
-    # [i, j] = 2 sum(A_i * A_j^T), each sum over the 9 products
-    return 2.0 * (A[:, None] * A.transpose(0, 2, 1)[None]).reshape(3, 3, 9).sum(-1)
-
-
-_EYE3 = np.eye(3)
+    return kernels.linearization_noise(np.asarray(b_pred_body, dtype=float),
+                                       np.ascontiguousarray(P_att, dtype=float))
 
 
 _NONE3 = np.zeros(3)  # stands for an absent optional vector in the compiled kernels
@@ -542,14 +534,12 @@ class MagMekf:
                              "propagate() first")
         c = self.config
         bias_col = -1 if c.mag_bias_slice is None else c.mag_bias_slice.start
-        nu, H, S, r, h_pred, ok = kernels.mag_innovation(
+        nu, H, S, r, ok = kernels.mag_innovation(
             s.q_eci_body, np.asarray(b_meas_body_T, dtype=float),
             np.asarray(b_model_eci_T, dtype=float), s.P, c.mag_noise_T, c.normalize_field,
-            bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, 2.0)
+            bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, c.linearization_noise, 2.0)
         if not ok:
             raise ValueError("cannot normalise a zero field vector")
-        if c.linearization_noise:
-            S = S + linearization_noise(h_pred, s.P[0:3, 0:3])
         return self._correct(nu, H, S, r * np.eye(3))
 
     def update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,

@@ -237,19 +237,19 @@ def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, g
 
 @njit(cache=True)
 def mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize, mag_bias_col, mag_bias,
-                   two):
+                   with_linearization_noise, two):
     """The magnetometer update's measurement model (`mag_mekf.MagMekf.update_mag`): the
     predicted field ``b̂ = R(q̂)ᵀ b_model``, with ``normalize`` both fields as unit vectors and
     ``r = (σ/|b_meas|)²`` (else ``r = σ²``), ``H = [[b̂×], 0(, I at the magnetometer-bias
-    columns)]``, the innovation ν and ``S = H P Hᵀ + r I`` (before the linearisation noise).
-    Returns (ν, H, S, r, b̂ as used in H, ok); ok False for a zero field. ``two`` is 2.0, an
-    argument so that the squares stay libm's ``pow`` as in Python."""
+    columns)]``, the innovation ν and ``S = H P Hᵀ + r I``, plus the linearisation noise if
+    asked (`linearization_noise`). Returns (ν, H, S, r, ok); ok False for a zero field.
+    ``two`` is 2.0, an argument so that the squares stay libm's ``pow`` as in Python."""
     b_pred = _rotate(_conj(q), b_model_eci)
     if normalize:
         n_meas = math.sqrt(b_meas @ b_meas)
         n_pred = math.sqrt(b_pred @ b_pred)
         if n_meas <= 0.0 or n_pred <= 0.0:
-            return b_meas, np.zeros((3, P.shape[0])), np.zeros((3, 3)), 0.0, b_pred, False
+            return b_meas, np.zeros((3, P.shape[0])), np.zeros((3, 3)), 0.0, False
         z, h_pred = b_meas / n_meas, b_pred / n_pred
         r = math.pow(mag_noise_T / n_meas, two)
     else:
@@ -261,7 +261,41 @@ def mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize, mag_bias_c
         nu = z - (h_pred + mag_bias)
     else:
         nu = z - h_pred
-    return nu, H, H @ P @ H.T + r * np.eye(3), r, h_pred, True
+    S = H @ P @ H.T + r * np.eye(3)
+    if with_linearization_noise:
+        S = S + linearization_noise(h_pred, np.ascontiguousarray(P[0:3, 0:3]))
+    return nu, H, S, r, True
+
+
+@njit(cache=True)
+def linearization_noise(b, P_att):
+    """`mag_mekf.linearization_noise`: ``[i, j] = 2 tr(M_i P M_j P)`` with
+    ``M_i = ½ (sym(b̂ e_iᵀ) − b̂_i I)``, in numpy's order of operations (its stacked
+    expression: the products by BLAS, each trace's nine terms by numpy's pairwise sum)."""
+    E = np.eye(3)
+    M = np.empty((3, 3, 3))
+    for i in range(3):
+        for r in range(3):
+            for c in range(3):
+                M[i, r, c] = 0.25 * (b[r] * E[i, c] + E[i, r] * b[c]) - 0.5 * b[i] * E[r, c]
+    A = np.empty((3, 3, 3))
+    for i in range(3):
+        A[i] = M[i] @ P_att
+    out = np.empty((3, 3))
+    terms = np.empty(9)
+    for i in range(3):
+        for j in range(3):
+            for r in range(3):
+                for c in range(3):
+                    terms[3 * r + c] = A[i, r, c] * A[j, c, r]
+            out[i, j] = 2.0 * _pairwise_sum_9(terms)
+    return out
+
+
+@njit(cache=True)
+def _pairwise_sum_9(a):
+    """numpy's pairwise summation of nine terms: eight partial sums, a tree, the ninth."""
+    return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])) + a[8]
 
 
 @njit(cache=True)
