@@ -332,3 +332,22 @@ def test_paper_eq48_as_printed_reverses_x_and_y():
     np.testing.assert_allclose(
         R_paper_eci @ R_eci_lvlh(r, v), np.diag([-1.0, -1.0, 1.0]), atol=1e-14
     )
+
+
+def test_rotating_frame_transforms_equal_their_numpy_definitions_bit_for_bit():
+    """`to_rotating` / `from_rotating` run compiled; against the numpy expressions
+    (transport theorem with the scalar cross product), the same doubles."""
+    from bench.astro.frames import from_rotating, to_rotating
+    from bench.astro.vector import cross3
+    rng = np.random.default_rng(18)
+    for k in range(1000):
+        R = R_ecef_eci(Epoch.from_iso("2026-03-20T12:00:00Z").plus_seconds(37.0 * k))
+        w = np.array([0.0, 0.0, 7.292115e-5]) + rng.normal(size=3) * 1e-9
+        r, v = rng.normal(size=3) * 7e6, rng.normal(size=3) * 7.6e3
+        r_out = R @ r
+        for got, want in zip(to_rotating(R, w, r, v), (r_out, R @ v - cross3(w, r_out)),
+                             strict=True):
+            assert np.array_equal(got, want)
+        for got, want in zip(from_rotating(R, w, r, v), (R.T @ r, R.T @ (v + cross3(w, r))),
+                             strict=True):
+            assert np.array_equal(got, want)

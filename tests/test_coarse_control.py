@@ -323,3 +323,15 @@ def test_attitude_rate_errors_equal_their_numpy_definition_bit_for_bit():
                 w - q_rotate(q_conj(q), w_ref))
         for g, x in zip(attitude_rate_errors(q_ref, q, w, w_ref), want, strict=True):
             assert np.array_equal(g, x)
+
+
+def test_saturate_per_axis_is_the_numpy_expression_bit_for_bit():
+    """Scalar peak search, numpy's result: m (m_max / max|m_i|) above the limit, a NaN axis
+    scaling nothing."""
+    rng = np.random.default_rng(17)
+    cases = list(rng.normal(size=(2000, 3)) * 10.0 ** rng.uniform(-1, 2, size=(2000, 1)))
+    cases += [np.array([np.nan, 50.0, 1.0]), np.array([-30.0, 30.0, 0.0])]
+    for m in cases:
+        peak = float(np.max(np.abs(m)))
+        want = m * (10.0 / peak) if peak > 10.0 else m
+        assert saturate_per_axis(m, 10.0).tobytes() == want.tobytes()

@@ -83,6 +83,8 @@ def test_update_equals_its_numpy_definition_bit_for_bit():
             R_next = R3(W_EARTH_ERA_RADPS * 1.0) @ R
             b_next = R_next.T @ fy.b_ecef_T(R_next @ r_next)
             assert np.array_equal(s.R_ecef_eci, R)
+            assert np.array_equal(s.R_ecef_eci_at(t + 0.3),
+                                  R3(W_EARTH_ERA_RADPS * ((t + 0.3) - t)) @ R)
             assert np.array_equal(s.b_eci_T, b) and np.array_equal(s.b_next_eci_T, b_next)
             assert s.disturbances.rho_kgpm3 > 0.0  # the height came from R r
             h = ecef_to_geodetic(R @ r)[2]

@@ -173,3 +173,17 @@ def error_angles_321(q_ref, q_true):
     """Per-axis errors, the 3-2-1 angles of ``q_ref⁻¹ ⊗ q_true``
     (`bench.astro.quaternion.error_angles_321`)."""
     return euler321_from_q(q_mul(q_conj(q_ref), q_true))
+
+
+@njit(cache=True)
+def to_rotating(R, w, r, v):
+    """Inertial -> rotating state, ``(R r, R v − w × R r)`` (`bench.astro.frames.to_rotating`)."""
+    r_out = R @ r
+    return r_out, R @ v - cross3(w, r_out)
+
+
+@njit(cache=True)
+def from_rotating(R, w, r, v):
+    """Rotating -> inertial state, ``(Rᵀ r, Rᵀ (v + w × r))``
+    (`bench.astro.frames.from_rotating`)."""
+    return R.T @ r, R.T @ (v + cross3(w, r))

@@ -68,20 +68,20 @@ def to_rotating(R, w, r_in, v_in=None):
     """Inertial -> rotating frame with the rotation ``R`` (rotating <- inertial) and the
     rotating frame's rate ``w`` in its own components: ``r = R r_in`` and, with a velocity,
     ``(r, R v_in − w × r)`` (transport theorem)."""
-    r_out = R @ np.asarray(r_in, dtype=float)
     if v_in is None:
-        return r_out
-    return r_out, R @ np.asarray(v_in, dtype=float) - cross3(w, r_out)
+        return R @ np.asarray(r_in, dtype=float)
+    return compiled.to_rotating(np.asarray(R, dtype=float), np.asarray(w, dtype=float),
+                                np.asarray(r_in, dtype=float), np.asarray(v_in, dtype=float))
 
 
 def from_rotating(R, w, r_in, v_in=None):
     """Rotating -> inertial, the inverse of `to_rotating`: ``r = Rᵀ r_in`` and, with a
     velocity, ``(r, Rᵀ (v_in + w × r_in))``."""
     r_in = np.asarray(r_in, dtype=float)
-    r_out = R.T @ r_in
     if v_in is None:
-        return r_out
-    return r_out, R.T @ (np.asarray(v_in, dtype=float) + cross3(w, r_in))
+        return R.T @ r_in
+    return compiled.from_rotating(np.asarray(R, dtype=float), np.asarray(w, dtype=float), r_in,
+                                  np.asarray(v_in, dtype=float))
 
 
 def _w_ecef_eci(epoch: Epoch, xp_rad: float, yp_rad: float) -> np.ndarray:

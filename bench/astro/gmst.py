@@ -1,5 +1,6 @@
 """Greenwich Mean Sidereal Time: the paper's onboard form and the IAU-82 reference."""
 
+import functools
 import math
 
 import erfa
@@ -37,12 +38,17 @@ def gmst_paper_rad(epoch: Epoch) -> float:
     """
     u1, u2 = epoch.ut1()
     iy, im, iday, fd = erfa_call("jd2cal", u1, u2)
+    dt_s = float(fd) * SECONDS_PER_DAY
+    return (_theta0_rad(int(iy), int(im), int(iday)) + W_EARTH_RADPS * dt_s) % _TWO_PI
+
+
+@functools.lru_cache(maxsize=8)
+def _theta0_rad(iy: int, im: int, iday: int) -> float:
+    """Eq. 42: GMST at 0h UT1 of the date (rad), once per date."""
     d0a, d0b = erfa_call("cal2jd", iy, im, iday)  # 0h UT1 of the date, as (2400000.5, MJD)
     t0 = ((float(d0a) - JD_J2000) + float(d0b)) / DAYS_PER_JULIAN_CENTURY
     theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
-    theta0 = math.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
-    dt_s = float(fd) * SECONDS_PER_DAY
-    return (theta0 + W_EARTH_RADPS * dt_s) % _TWO_PI
+    return math.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
 
 
 def gmst82_rad(epoch: Epoch) -> float:

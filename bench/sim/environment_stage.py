@@ -61,7 +61,7 @@ class EnvironmentSample:
 
     def R_ecef_eci_at(self, t_s: float) -> np.ndarray:
         """The truth GCRF->ITRS rotation at t_s, advanced from t_k by the Earth rotation angle."""
-        return R3(W_EARTH_ERA_RADPS * (t_s - self.t_s)) @ self.R_ecef_eci
+        return _turned(W_EARTH_ERA_RADPS * (t_s - self.t_s), self.R_ecef_eci)
 
     def b_eci_at(self, t_s: float) -> np.ndarray:
         """The truth field at t_s, interpolated linearly between t_k and t_k + T."""
@@ -121,6 +121,12 @@ class EnvironmentStage:
 
 
 _R3 = njit(cache=True)(R3)
+
+
+@njit(cache=True)
+def _turned(angle_rad, R):
+    """``R3(angle) R``: a rotation turned about the pole, compiled."""
+    return _R3(angle_rad) @ R
 
 
 @njit(cache=True)

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from bench.astro.vector import floats
+
 
 def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm2: float
               ) -> float:
@@ -27,7 +29,8 @@ def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm
 
 def saturate_per_axis(m_Am2: np.ndarray, m_max_Am2: float) -> np.ndarray:
     """Scale the vector so no axis exceeds m_max (direction kept)."""
-    peak = float(np.max(np.abs(m_Am2)))
+    mags = [abs(x) for x in floats(m_Am2)]  # np.max(np.abs(m)), without numpy's overhead:
+    peak = math.nan if any(v != v for v in mags) else max(mags)  # a NaN axis gives NaN
     return m_Am2 * (m_max_Am2 / peak) if peak > m_max_Am2 else m_Am2
 
 
