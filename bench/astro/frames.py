@@ -70,8 +70,8 @@ def to_rotating(R, w, r_in, v_in=None):
     ``(r, R v_in − w × r)`` (transport theorem)."""
     if v_in is None:
         return R @ np.asarray(r_in, dtype=float)
-    return compiled.to_rotating(np.asarray(R, dtype=float), np.asarray(w, dtype=float),
-                                np.asarray(r_in, dtype=float), np.asarray(v_in, dtype=float))
+    return compiled.to_rotating(np.asarray(R, dtype=float), _vector(w), _vector(r_in),
+                                _vector(v_in))
 
 
 def from_rotating(R, w, r_in, v_in=None):
@@ -80,8 +80,13 @@ def from_rotating(R, w, r_in, v_in=None):
     r_in = np.asarray(r_in, dtype=float)
     if v_in is None:
         return R.T @ r_in
-    return compiled.from_rotating(np.asarray(R, dtype=float), np.asarray(w, dtype=float), r_in,
-                                  np.asarray(v_in, dtype=float))
+    return compiled.from_rotating(np.asarray(R, dtype=float), _vector(w), _vector(r_in),
+                                  _vector(v_in))
+
+
+def _vector(x) -> np.ndarray:
+    """A float vector for the compiled functions (contiguous: numba's fast layout)."""
+    return np.ascontiguousarray(x, dtype=float)
 
 
 def _w_ecef_eci(epoch: Epoch, xp_rad: float, yp_rad: float) -> np.ndarray:
@@ -164,7 +169,7 @@ def R_eci_lvlh(r_eci_m, v_eci_mps) -> np.ndarray:
     which swaps x and y): z = -r̂ (nadir), y = -(r × v)/|r × v| (negative orbit normal),
     x = y × z (along-track; equal to v̂ on a circular orbit).
     """
-    r, v = np.asarray(r_eci_m, dtype=float), np.asarray(v_eci_mps, dtype=float)
+    r, v = _vector(r_eci_m), _vector(v_eci_mps)
     if r.shape != (3,) or v.shape != (3,):
         raise ValueError(f"R_eci_lvlh needs 3-vectors, got shapes {r.shape}, {v.shape}")
     return compiled.R_eci_lvlh(r, v)  # the same arithmetic, compiled (bench.astro.compiled)

@@ -188,7 +188,7 @@ def error_angles_321(q_ref: np.ndarray, q_true: np.ndarray) -> np.ndarray:
 
 
 def _quaternion(q) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
+    q = np.ascontiguousarray(q, dtype=float)  # contiguous: numba's fast layout
     if q.shape != (4,):
         raise ValueError(f"expected a quaternion [w, x, y, z], got shape {q.shape}")
     return q

@@ -19,8 +19,8 @@ def attitude_rate_errors(q_eci_ref: np.ndarray, q_eci_body: np.ndarray,
                          ) -> tuple[np.ndarray, np.ndarray]:
     """(2 sgn(q_e,w) q_e,vec, ω̂ − ω_ref in body axes): the error angles (first order) and
     the rate relative to the reference."""
-    return _errors(*(np.asarray(x, dtype=float) for x in (q_eci_ref, q_eci_body, w_body_radps,
-                                                         w_ref_eci_radps)))
+    return _errors(*(np.ascontiguousarray(x, dtype=float) for x in (
+        q_eci_ref, q_eci_body, w_body_radps, w_ref_eci_radps)))
 
 
 @njit(cache=True)
