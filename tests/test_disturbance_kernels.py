@@ -21,7 +21,10 @@ from bench.environment.disturbances import (
     aero_wrench_body,
     box_facets,
     disturbance_torques,
+    residual_dipole_torque_body_Nm,
+    solar_pressure_Npm2,
     srp_wrench_body,
+    v_rel_eci_mps,
 )
 from bench.environment.eclipse import (
     EclipseConfig,
@@ -212,6 +215,16 @@ def test_the_public_models_equal_the_scalar_definitions_bit_for_bit():
         assert sunlit_fraction_cylindrical(r, r_sun) == ref_cylindrical(r, r_sun, R_EARTH_M)
         h_any = rng.uniform(0.0, 1.2e6)
         assert atmosphere.density_kgpm3(h_any) == ref_density(h_any, 1.0)
+        vel, pole, b = rng.normal(size=3) * 7.6e3, rng.normal(size=3), rng.normal(size=3) * 3e-5
+        n = math.sqrt(pole[0] * pole[0] + pole[1] * pole[1] + pole[2] * pole[2])
+        w = tuple(W_EARTH_ERA_RADPS * (c / n) for c in pole)
+        wr = _cross(w, [float(c) for c in r])
+        assert np.array_equal(v_rel_eci_mps(r, vel, pole),
+                              np.array([vel[0] - wr[0], vel[1] - wr[1], vel[2] - wr[2]]))
+        d2 = (r_sun[0] - r[0]) ** 2 + (r_sun[1] - r[1]) ** 2 + (r_sun[2] - r[2]) ** 2
+        assert solar_pressure_Npm2(r, r_sun) == 4.56e-6 * AU_M * AU_M / d2
+        m = (0.2, -0.1, 0.05)
+        assert np.array_equal(residual_dipole_torque_body_Nm(m, b), np.array(_cross(m, b)))
 
 
 def test_inside_the_earth_and_bad_inputs_still_raise():

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.quaternion import q_to_R
 from bench.astro.vector import floats
@@ -100,12 +101,6 @@ def _triple(v, what: str) -> tuple[float, float, float]:
     if not all(math.isfinite(c) for c in (x, y, z)):
         raise ValueError(f"{what} must be finite, got {v!r}")
     return x, y, z
-
-
-def _cross(a, b) -> tuple[float, float, float]:
-    ax, ay, az = a
-    bx, by, bz = b
-    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
 def _unit(v, what: str) -> tuple[float, float, float]:
@@ -190,11 +185,20 @@ def v_rel_eci_mps(r_eci_m, v_eci_mps, pole_eci=(0.0, 0.0, 1.0)) -> np.ndarray:
     §8.6.2). The default pole is the GCRF z axis; ``frames.pole_eci(epoch)`` is the CIP,
     0.36 deg from it in 2026, which changes v_rel by ~3 m/s (0.04 %). Winds are neglected.
     """
-    p = _unit(pole_eci, "pole_eci")
-    w = tuple(W_EARTH_ERA_RADPS * c for c in p)
-    wr = _cross(w, _triple(r_eci_m, "r_eci_m"))
-    v = _triple(v_eci_mps, "v_eci_mps")
-    return np.array([v[0] - wr[0], v[1] - wr[1], v[2] - wr[2]])
+    _unit(pole_eci, "pole_eci")  # raises for a zero or non-finite pole
+    return _v_rel(np.array(_triple(r_eci_m, "r_eci_m")),
+                  np.array(_triple(v_eci_mps, "v_eci_mps")),
+                  np.array(_triple(pole_eci, "pole_eci")))
+
+
+@njit(cache=True)
+def _v_rel(r, v, pole):
+    """`v_rel_eci_mps`, compiled (the pole normalised here, as `_unit` does)."""
+    n = math.sqrt(pole[0] * pole[0] + pole[1] * pole[1] + pole[2] * pole[2])
+    w0, w1, w2 = (W_EARTH_ERA_RADPS * (pole[0] / n), W_EARTH_ERA_RADPS * (pole[1] / n),
+                  W_EARTH_ERA_RADPS * (pole[2] / n))
+    return np.array([v[0] - (w1 * r[2] - w2 * r[1]), v[1] - (w2 * r[0] - w0 * r[2]),
+                     v[2] - (w0 * r[1] - w1 * r[0])])
 
 
 def aero_wrench_body(facets, v_rel_body_mps, rho_kgpm3: float, cd: float = CD_DEFAULT):
@@ -252,10 +256,18 @@ def aero_torque_body_Nm(
 
 def solar_pressure_Npm2(r_sat_eci_m, r_sun_eci_m, p_1au_Npm2: float = P_SRP_1AU_NPM2) -> float:
     """Radiation pressure at the spacecraft, ``P_1AU (1 AU / |r_sun - r_sat|)²`` (N/m²)."""
-    s = _triple(r_sat_eci_m, "r_sat_eci_m")
-    p = _triple(r_sun_eci_m, "r_sun_eci_m")
-    d2 = (p[0] - s[0]) ** 2 + (p[1] - s[1]) ** 2 + (p[2] - s[2]) ** 2
-    return p_1au_Npm2 * AU_M * AU_M / d2
+    return _solar_pressure(np.array(_triple(r_sat_eci_m, "r_sat_eci_m")),
+                           np.array(_triple(r_sun_eci_m, "r_sun_eci_m")), float(p_1au_Npm2),
+                           2.0)
+
+
+@njit(cache=True)
+def _solar_pressure(r_sat, r_sun, p_1au, two):
+    """`solar_pressure_Npm2`, compiled. ``two`` is 2.0, an argument so that the squares stay
+    libm's ``pow`` as in Python (a constant exponent would be compiled into products)."""
+    d = r_sun - r_sat
+    return p_1au * AU_M * AU_M / (math.pow(d[0], two) + math.pow(d[1], two)
+                                  + math.pow(d[2], two))
 
 
 def srp_wrench_body(
@@ -309,9 +321,8 @@ def residual_dipole_torque_body_Nm(m_residual_body_Am2, b_body_T) -> np.ndarray:
     >>> residual_dipole_torque_body_Nm([1.0, 0.0, 0.0], [0.0, 3e-5, 0.0])
     array([0.e+00, 0.e+00, 3.e-05])
     """
-    m = _triple(m_residual_body_Am2, "m_residual_body_Am2")
-    b = _triple(b_body_T, "b_body_T")
-    return np.array(_cross(m, b))
+    return compiled.cross3(np.array(_triple(m_residual_body_Am2, "m_residual_body_Am2")),
+                           np.array(_triple(b_body_T, "b_body_T")))
 
 
 # ---- all three, for the loop -----------------------------------------------------------
@@ -462,27 +473,15 @@ def _torques(normals, areas, centres, specular, diffuse, cd, p_srp_1au, m_res, a
     rho = band_density(h, density_scale, bands) if aero_on else 0.0
     aero = zero
     if aero_on:
-        # v_rel_eci_mps: v - ω⊕ × r about the unit pole
-        n = math.sqrt(pole[0] * pole[0] + pole[1] * pole[1] + pole[2] * pole[2])
-        w0, w1, w2 = W_EARTH_ERA_RADPS * (pole[0] / n), W_EARTH_ERA_RADPS * (pole[1] / n), \
-            W_EARTH_ERA_RADPS * (pole[2] / n)
-        v_rel = np.array([v[0] - (w1 * r[2] - w2 * r[1]), v[1] - (w2 * r[0] - w0 * r[2]),
-                          v[2] - (w0 * r[1] - w1 * r[0])])
-        v_rel_body = R_body_eci @ v_rel
+        v_rel_body = R_body_eci @ _v_rel(r, v, pole)
         aero = _aero_wrench(normals, areas, centres, v_rel_body[0], v_rel_body[1],
                             v_rel_body[2], rho, cd)[1]
     srp = zero
     if srp_on and nu > 0.0:
-        d = r_sun - r
-        p = p_srp_1au * AU_M * AU_M / (math.pow(d[0], two) + math.pow(d[1], two)
-                                       + math.pow(d[2], two))  # solar_pressure_Npm2
-        s = R_body_eci @ d
+        p = _solar_pressure(r, r_sun, p_srp_1au, two)
+        s = R_body_eci @ (r_sun - r)
         n = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
         srp = _srp_wrench(normals, areas, centres, specular, diffuse, s[0] / n, s[1] / n,
                           s[2] / n, nu, p)[1]
-    dip = zero
-    if dipole_on:
-        dip = np.array([m_res[1] * b_body[2] - m_res[2] * b_body[1],
-                        m_res[2] * b_body[0] - m_res[0] * b_body[2],
-                        m_res[0] * b_body[1] - m_res[1] * b_body[0]])
+    dip = compiled.cross3(m_res, b_body) if dipole_on else zero  # the residual dipole's
     return aero, srp, dip, rho, nu, 0
