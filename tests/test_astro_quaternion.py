@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from bench.astro import compiled
+from bench.astro.frames import R3
 from bench.astro.quaternion import (
     R_to_q,
     error_angles_321,
@@ -240,6 +241,9 @@ def test_compiled_helpers_equal_the_python_ones_bit_for_bit():
         small = u * 1e-9 if k % 3 == 0 else u / np.linalg.norm(u)  # both branches
         assert np.array_equal(compiled.q_from_rotvec(small), q_from_rotvec(small))
         assert np.array_equal(compiled.q_normalize(b), q_normalize(b))
+        assert np.array_equal(compiled.q_to_R(a), q_to_R(a))
+        angle = float(u[0])
+        assert np.array_equal(compiled.R3(angle), R3(angle))
 
 
 def _ref_R_to_q(R):

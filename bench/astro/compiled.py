@@ -52,6 +52,23 @@ def q_mul(a, b):
 
 
 @njit(cache=True)
+def q_to_R(q):
+    """Rotation matrix of a unit quaternion (`bench.astro.quaternion.q_to_R`)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]])
+
+
+@njit(cache=True)
+def R3(angle_rad):
+    """Passive rotation about z (`bench.astro.frames.R3`)."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@njit(cache=True)
 def q_to_rotvec(q):
     """Rotation vector, θ in [0, π] (`bench.astro.quaternion.q_to_rotvec`)."""
     if q[0] < 0.0:

@@ -47,7 +47,6 @@ from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS
-from bench.astro.quaternion import q_to_R
 from bench.astro.vector import floats
 from bench.environment.atmosphere import (
     BANDS_ARRAY,
@@ -388,8 +387,8 @@ def disturbance_torques(
     (``sun.sun_eci_m``), true field in body axes (T), height above the ellipsoid (m) for the
     density, and optionally the Earth's pole in ECI (``frames.pole_eci``) for the
     co-rotating atmosphere. Switched-off torques are zero. One compiled call
-    (`_torques`) of the functions above, in the same arithmetic (tests/test_environment.py
-    holds it to them bit for bit).
+    (`_torques`) of the functions above, in the same arithmetic
+    (tests/test_disturbance_kernels.py holds it to their Python definitions bit for bit).
     """
     vectors = [np.asarray(x, dtype=float) for x in
                (r_eci_m, v_eci_mps, q_eci_body, r_sun_eci_m, b_body_T, pole_eci)]
@@ -444,9 +443,6 @@ def _facet_arrays(facets: tuple[Facet, ...]) -> tuple[np.ndarray, ...]:
     return out
 
 
-_q_to_R = njit(cache=True)(q_to_R)
-
-
 @njit(cache=True)
 def _torques(normals, areas, centres, specular, diffuse, cd, p_srp_1au, m_res, aero_on,
              srp_on, dipole_on, density_scale, bands, conical, r_sun_radius_m, r_earth_m,
@@ -469,7 +465,7 @@ def _torques(normals, areas, centres, specular, diffuse, cd, p_srp_1au, m_res, a
     nu = sunlit_fraction_of(r, r_sun, conical, r_sun_radius_m, r_earth_m)
     if nu < 0.0:
         return zero, zero, zero, 0.0, 0.0, _INSIDE_EARTH
-    R_body_eci = _q_to_R(q).T
+    R_body_eci = compiled.q_to_R(q).T
     rho = band_density(h, density_scale, bands) if aero_on else 0.0
     aero = zero
     if aero_on:

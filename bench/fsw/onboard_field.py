@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
 from bench.astro.frames import R3, R_ecef_eci, R_ecef_eci_gmst
 from bench.astro.time import Epoch
@@ -31,6 +32,7 @@ class OnboardField:
         self.frame = config.frame
         model = load_field_model(config.model, config.degree)
         self.year = model.at_year(epoch.decimal_year, allow_extrapolation=True)
+        self._field_args = self.year.kernel_args()
         self._anchor: tuple[float, np.ndarray] | None = None
 
     def _anchor_due(self, t_s: float) -> bool:
@@ -56,15 +58,12 @@ class OnboardField:
             return R.T @ self.year.b_ecef_T(R @ r)
         w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
         return _turned_field(w * (t_s - self._anchor[0]), self._anchor[1], r,
-                             *self.year.kernel_args())
-
-
-_R3 = njit(cache=True)(R3)
+                             *self._field_args)
 
 
 @njit(cache=True)
 def _turned_field(angle_rad, R_anchor, r_eci_m, dipole, m_ecef_Am2, coef, dt_yr, nmax):
     """`OnboardField.b_eci_T` between full Earth-model evaluations, compiled: the field at
     ``R r`` in ECI with ``R = R3(angle) R_anchor``."""
-    R = _R3(angle_rad) @ R_anchor
+    R = compiled.R3(angle_rad) @ R_anchor
     return R.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, R @ r_eci_m)

@@ -60,6 +60,8 @@ class _Piece:
 # The dipole's stand-in for coefficients (compiled code is typed for the kernel's layout).
 _NO_COEF = np.zeros((4, 2, 2))
 _NO_COEF.flags.writeable = False
+_NO_MOMENT = np.zeros(3)  # the SH models' stand-in for the dipole moment
+_NO_MOMENT.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -83,7 +85,7 @@ class FieldAtYear:
     def kernel_args(self) -> tuple:
         """The arguments of `field_ecef_T` that stand for this model in compiled code."""
         dipole = self._m_ecef_Am2 is not None
-        return (dipole, self._m_ecef_Am2 if dipole else np.zeros(3), self._coef, self._dt_yr,
+        return (dipole, self._m_ecef_Am2 if dipole else _NO_MOMENT, self._coef, self._dt_yr,
                 self.nmax)
 
 

@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
-from bench.astro.frames import R3, R_ecef_eci, ecef_to_geodetic, pole_eci
+from bench.astro.frames import R_ecef_eci, ecef_to_geodetic, pole_eci
 from bench.astro.quaternion import q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.environment.atmosphere import ExponentialAtmosphereConfig
@@ -76,6 +77,7 @@ class EnvironmentStage:
         self.period_s = period_s
         self.field = load_field_model(env.field_model, env.field_degree)
         self.field_year = self.field.at_year(epoch.decimal_year, env.field_extrapolate)
+        self._field_args = self.field_year.kernel_args()
         self.pole_eci = pole_eci(epoch)
         self.disturbance = disturbance_config(env)
         self.any_disturbance = env.aero or env.srp or env.residual_dipole
@@ -101,7 +103,7 @@ class EnvironmentStage:
         r = np.asarray(r_eci_m, dtype=float)
         R, b, b_next, r_ecef = _rotation_and_field(
             t_s - self._slow_t_s, self._R_slow, r, np.asarray(v_eci_mps, dtype=float), T,
-            *self.field_year.kernel_args(), 3.0)
+            *self._field_args, 3.0)
         dist = None
         if self.any_disturbance:
             _, _, h = ecef_to_geodetic(r_ecef)
@@ -120,13 +122,10 @@ class EnvironmentStage:
         return self.sample.b_eci_at(t_s)
 
 
-_R3 = njit(cache=True)(R3)
-
-
 @njit(cache=True)
 def _turned(angle_rad, R):
     """``R3(angle) R``: a rotation turned about the pole, compiled."""
-    return _R3(angle_rad) @ R
+    return compiled.R3(angle_rad) @ R
 
 
 @njit(cache=True)
@@ -136,11 +135,11 @@ def _rotation_and_field(dt_slow_s, R_slow, r, v, period_s, dipole, m_ecef_Am2, c
     `dt_slow_s` ago turned at the ERA rate), the field there and at t + T (position predicted
     as r + v T + g T² / 2, g = -μ r / |r|³) in ECI, and r in ECEF. ``three`` is 3.0, an
     argument so that |r|³ stays libm's ``pow`` as numpy evaluates it."""
-    R = _R3(W_EARTH_ERA_RADPS * dt_slow_s) @ R_slow
+    R = compiled.R3(W_EARTH_ERA_RADPS * dt_slow_s) @ R_slow
     g = -MU_EARTH_M3PS2 * r / math.pow(np.sqrt(r @ r), three)
     r_next = r + v * period_s + 0.5 * g * period_s * period_s
     r_ecef = R @ r
     b = R.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, r_ecef)
-    R_next = _R3(W_EARTH_ERA_RADPS * period_s) @ R
+    R_next = compiled.R3(W_EARTH_ERA_RADPS * period_s) @ R
     b_next = R_next.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, R_next @ r_next)
     return R, b, b_next, r_ecef

@@ -421,5 +421,5 @@ def _bus_state(qpos, qvel, params, time_s, bus_q, bus_v, wheel_v):
     r0 = params[gk.P_ORIGIN_R:gk.P_ORIGIN_R + 3]
     v0 = params[gk.P_ORIGIN_V:gk.P_ORIGIN_V + 3]
     return (r0 + v0 * (time_s - params[gk.P_ORIGIN_T]) + qpos[bus_q:bus_q + 3],
-            v0.copy() + qvel[bus_v:bus_v + 3], qpos[bus_q + 3:bus_q + 7].copy(),
+            v0 + qvel[bus_v:bus_v + 3], qpos[bus_q + 3:bus_q + 7].copy(),
             qvel[bus_v + 3:bus_v + 6].copy(), qvel[wheel_v])
