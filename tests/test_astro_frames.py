@@ -13,6 +13,7 @@ Sources of expected values:
 
 import math
 
+import erfa
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
@@ -199,6 +200,18 @@ def test_ecef_to_geodetic_sofa_t_gc2gd():
     assert lon == pytest.approx(0.9827937232473290680, abs=1e-14)
     assert lat == pytest.approx(0.97160184819075459, abs=1e-14)
     assert h == pytest.approx(331.4172461426059892, abs=1e-8)
+
+
+def test_ecef_to_geodetic_is_erfa_gc2gd():
+    """The compiled call (`erfa_kernels.gc2gd`) returns erfa.gc2gd's doubles exactly, from
+    the centre to beyond GEO; a non-vector still goes through (and fails in) the wrapper."""
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        r = rng.normal(size=3) * rng.choice([1e3, 6.4e6, 7e6, 4.2e7])
+        elong, phi, h = erfa.gc2gd(1, r)
+        assert ecef_to_geodetic(r) == (float(phi), float(elong), float(h))
+    with pytest.raises(ValueError):
+        ecef_to_geodetic([1.0, 2.0])
 
 
 def test_geodetic_poles_are_finite():

@@ -16,7 +16,8 @@ import math
 import erfa
 import pytest
 
-from bench.astro.gmst import gmst82_rad, gmst_paper_rad
+from bench.astro import erfa_kernels
+from bench.astro.gmst import gmst82_rad, gmst_paper_after_rad, gmst_paper_rad
 from bench.astro.time import Epoch, erfa_call
 
 DAY_S = 86400.0
@@ -210,6 +211,39 @@ def test_erfa_call_is_the_wrapper():
         assert tuple(erfa_call(name, *args)) == tuple(getattr(erfa, name)(*args)), name
     with pytest.warns(erfa.ErfaWarning, match="dubious year"):
         erfa_call("utctai", 2.0e6, 0.5)
+
+
+def test_erfa_kernels_are_the_wrapper():
+    """The compiled entry points (`erfa_kernels`) call the same C routines: the wrapper's
+    values exactly, and its status (+1, dubious year) as a number."""
+    assert erfa_kernels.taiutc(2461119.5, 0.75) == (*erfa.taiutc(2461119.5, 0.75), 0)
+    assert erfa_kernels.utcut1(2457753.5, 0.9, -0.4) == (*erfa.utcut1(2457753.5, 0.9, -0.4), 0)
+    assert erfa_kernels.jd2cal(2461119.5, 0.3) == (*erfa.jd2cal(2461119.5, 0.3), 0)
+    assert erfa_kernels.cal2jd(2026, 3, 20) == (*erfa.cal2jd(2026, 3, 20), 0)
+    assert erfa_kernels.taiutc(2.0e6, 0.5)[2] == 1
+
+
+def test_compiled_onboard_gmst_is_the_python_chain():
+    """`gmst_paper_after_rad(e, dt)` is `gmst_paper_rad(e.plus_seconds(dt))` bit for bit:
+    random epochs 1990-2040 with DUT1 and offsets of either sign up to 30 days, across
+    the leap second of 2016-12-31, and (through the Python path, with ERFA's warning) in a
+    dubious year."""
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        e = Epoch.from_utc(int(rng.integers(1990, 2041)), int(rng.integers(1, 13)),
+                           int(rng.integers(1, 29)), int(rng.integers(0, 24)),
+                           int(rng.integers(0, 60)), float(rng.uniform(0, 60)),
+                           dut1_s=float(rng.uniform(-0.9, 0.9)))
+        dt = float(rng.choice([rng.uniform(-30 * DAY_S, 30 * DAY_S), rng.integers(0, 20000)]))
+        assert gmst_paper_after_rad(e, dt) == gmst_paper_rad(e.plus_seconds(dt))
+    leap = Epoch.from_iso("2016-12-31T23:59:55Z")
+    for dt in np.arange(0.0, 10.0, 0.25):
+        assert gmst_paper_after_rad(leap, dt) == gmst_paper_rad(leap.plus_seconds(dt))
+    old = Epoch(2.0e6, 0.5)
+    with pytest.warns(erfa.ErfaWarning, match="dubious year"):
+        assert gmst_paper_after_rad(old, 10.0) == gmst_paper_rad(old.plus_seconds(10.0))
 
 
 def test_tai_is_kept_on_the_instance_without_changing_equality():

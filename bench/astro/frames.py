@@ -14,9 +14,9 @@ import math
 import erfa
 import numpy as np
 
-from bench.astro import compiled
+from bench.astro import compiled, erfa_kernels
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
-from bench.astro.gmst import gmst_paper_rad
+from bench.astro.gmst import gmst_paper_after_rad, gmst_paper_rad
 from bench.astro.time import Epoch, erfa_call
 from bench.astro.vector import cross3
 
@@ -62,6 +62,12 @@ def R_ecef_eci_gmst(epoch: Epoch) -> np.ndarray:
     it treats J2000 as the mean equator and equinox of date, an error of about 50 arcsec
     per year since 2000 (~0.36 deg in 2026)."""
     return R3(gmst_paper_rad(epoch))
+
+
+def R_ecef_eci_gmst_after(epoch: Epoch, dt_s: float) -> np.ndarray:
+    """``R_ecef_eci_gmst(epoch.plus_seconds(dt_s))``, with GMST in one compiled call
+    (`gmst.gmst_paper_after_rad`): the onboard Earth model at a time since the epoch."""
+    return R3(gmst_paper_after_rad(epoch, dt_s))
 
 
 def to_rotating(R, w, r_in, v_in=None):
@@ -138,9 +144,15 @@ def ecef_to_geodetic(r_ecef_m) -> tuple[float, float, float]:
     """ECEF position (m) -> WGS-84 ``(lat_rad, lon_rad, h_m)``, longitude in (-π, π].
 
     SOFA ``iauGc2gde`` (Fukushima 2006 closed form; exact to < 1 nm, finite at the poles
-    and at the centre). Compare Vallado 4th ed. Algorithm 12.
+    and at the centre). Compare Vallado 4th ed. Algorithm 12. Called through
+    `erfa_kernels` (the same C routine, without Python's ufunc machinery).
     """
-    elong, phi, height = erfa_call("gc2gd", 1, np.asarray(r_ecef_m, dtype=float))
+    r = _vector(r_ecef_m)
+    if r.shape == (3,):
+        elong, phi, height, status = erfa_kernels.gc2gd(1, r)
+        if status == 0:
+            return phi, elong, height
+    elong, phi, height = erfa_call("gc2gd", 1, r)  # raises as erfa does
     return float(phi), float(elong), float(height)
 
 

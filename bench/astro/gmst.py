@@ -4,7 +4,10 @@ import functools
 import math
 
 import erfa
+import numpy as np
+from numba import njit
 
+from bench.astro import erfa_kernels
 from bench.astro.constants import (
     DAYS_PER_JULIAN_CENTURY,
     JD_J2000,
@@ -49,6 +52,41 @@ def _theta0_rad(iy: int, im: int, iday: int) -> float:
     t0 = ((float(d0a) - JD_J2000) + float(d0b)) / DAYS_PER_JULIAN_CENTURY
     theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
     return math.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
+
+
+def gmst_paper_after_rad(epoch: Epoch, dt_s: float) -> float:
+    """``gmst_paper_rad(epoch.plus_seconds(dt_s))`` in one compiled call: the same ERFA
+    routines (`erfa_kernels`) and the same arithmetic, so the same double (tested bit for
+    bit); the onboard Earth model asks for it at every GPS fix. Outside ERFA's quiet range
+    (a dubious year, say) it takes the Python path, which warns or raises as that does."""
+    t1, t2 = epoch.tai()
+    theta, ok = _gmst_after(t1, t2, float(dt_s), epoch.dut1_s)
+    return theta if ok else gmst_paper_rad(epoch.plus_seconds(dt_s))
+
+
+@njit(cache=True)
+def _normalized(jd1, jd2):
+    """`bench.astro.time._normalize`, compiled."""
+    base = math.floor(jd1 - 0.5) + 0.5
+    jd2 = (jd1 - base) + jd2
+    n = math.floor(jd2)
+    return base + n, jd2 - n
+
+
+@njit(cache=True)
+def _gmst_after(tai1, tai2, dt_s, dut1_s):
+    """(GMST, ok) at TAI (tai1, tai2) + dt_s: `Epoch.plus_seconds` then `gmst_paper_rad`."""
+    t1, t2 = _normalized(tai1, tai2 + dt_s / SECONDS_PER_DAY)
+    u1, u2, s1 = erfa_kernels.taiutc(t1, t2)
+    j1, j2 = _normalized(u1, u2)
+    b1, b2, s2 = erfa_kernels.utcut1(j1, j2, dut1_s)
+    iy, im, iday, fd, s3 = erfa_kernels.jd2cal(b1, b2)
+    d0a, d0b, s4 = erfa_kernels.cal2jd(iy, im, iday)
+    ok = s1 == 0 and s2 == 0 and s3 == 0 and s4 == 0 and math.isfinite(j1 + j2)
+    t0 = ((d0a - JD_J2000) + d0b) / DAYS_PER_JULIAN_CENTURY
+    theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
+    theta0 = np.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
+    return (theta0 + W_EARTH_RADPS * (fd * SECONDS_PER_DAY)) % _TWO_PI, ok
 
 
 def gmst82_rad(epoch: Epoch) -> float:

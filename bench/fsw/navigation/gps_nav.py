@@ -19,7 +19,7 @@ from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_E
 from bench.astro.frames import (
     R3,
     R_ecef_eci,
-    R_ecef_eci_gmst,
+    R_ecef_eci_gmst_after,
     from_rotating,
     to_rotating,
     w_ecef_eci_gmst_radps,
@@ -158,7 +158,7 @@ class GpsNavigator:
             if len(self._earth_cache) > 4:
                 self._earth_cache.clear()
             hit = self._earth_cache[t_s] = \
-                (R_ecef_eci_gmst(self.epoch.plus_seconds(t_s)), w_ecef_eci_gmst_radps) \
+                (R_ecef_eci_gmst_after(self.epoch, t_s), w_ecef_eci_gmst_radps) \
                 if self.config.frame == "gmst" else (self._iau2006(t_s), w_ecef_eci_radps)
         return hit
 
