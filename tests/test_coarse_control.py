@@ -325,6 +325,29 @@ def test_attitude_rate_errors_equal_their_numpy_definition_bit_for_bit():
             assert np.array_equal(g, x)
 
 
+def test_lvlh_errors_kernel_equals_the_python_functions_bit_for_bit():
+    """The coarse PD law's inputs in one compiled call (`coarse._lvlh_errors`): the same
+    doubles as R_to_q(R_eci_lvlh), w_lvlh_eci_eci_radps, attitude_rate_errors and q_rotate
+    on random LEO states and attitudes."""
+    from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
+    from bench.astro.quaternion import R_to_q, q_conj, q_rotate
+    from bench.fsw.coarse import _lvlh_errors
+    from bench.fsw.control.pd import attitude_rate_errors
+    rng = np.random.default_rng(15)
+    for _ in range(1000):
+        r = rng.normal(size=3) * 7.0e6
+        v = rng.normal(size=3) * 7.5e3
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        w = rng.normal(size=3) * 1e-2
+        b = rng.normal(size=3) * 3e-5
+        q_ref = R_to_q(R_eci_lvlh(r, v))
+        want = (q_ref, *attitude_rate_errors(q_ref, q, w, w_lvlh_eci_eci_radps(r, v)),
+                q_rotate(q_conj(q), b))
+        for g, x in zip(_lvlh_errors(r, v, q, w, b), want, strict=True):
+            assert np.array_equal(g, x)
+
+
 def test_saturate_per_axis_is_the_numpy_expression_bit_for_bit():
     """Scalar peak search, numpy's result: m (m_max / max|m_i|) above the limit, a NaN axis
     scaling nothing."""

@@ -41,16 +41,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import MU_EARTH_M3PS2
-from bench.astro.frames import R_eci_lvlh, w_lvlh_eci_eci_radps
-from bench.astro.quaternion import R_to_q, error_angles_321, q_conj, q_rotate
+from bench.astro.frames import R_eci_lvlh
+from bench.astro.quaternion import error_angles_321
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
-from bench.fsw.control.pd import attitude_rate_errors
+from bench.fsw.control.pd import errors_kernel
 from bench.fsw.control.periodic_lqr import periodic_lqr_gains
 from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.hypotheses import HYPOTHESIS_COUNTS, attitude_hypotheses
@@ -425,11 +426,8 @@ class CoarseAdcs:
         self._switch_noise(t)
         if pointing and self.last is not None:
             r, v = self.nav.state_at(t)
-            q_ref = R_to_q(R_eci_lvlh(r, v))
-            w_ref = w_lvlh_eci_eci_radps(r, v)
-            angle_vec, rate_rel = attitude_rate_errors(q_ref, st.q_eci_body, st.w_body_radps,
-                                                       w_ref)
-            b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
+            q_ref, angle_vec, rate_rel, b_body = _lvlh_errors(
+                r, v, st.q_eci_body, st.w_body_radps, self.field.b_eci_T(t, r))
             self._update_hold(q_ref, st.q_eci_body, rate_rel)
             if self.holding:
                 m_law = -self._hold_gain(t, r, v) @ np.concatenate((angle_vec, rate_rel))
@@ -543,6 +541,17 @@ class CoarseAdcs:
 
     def _estimate(self, t: float) -> Estimate | None:
         return estimate_message(self.mekf.state, self.nav, t)
+
+
+@njit(cache=True)
+def _lvlh_errors(r, v, q, w, b_eci):
+    """The PD law's inputs from the onboard state: q_ref = q_eci_lvlh, the error angles and
+    the rate relative to LVLH (`attitude_rate_errors` with `w_lvlh_eci_eci_radps`), and the
+    model field in body axes. Compiled: the same arithmetic as those functions (tests)."""
+    q_ref = compiled.R_to_q(compiled.R_eci_lvlh(r, v))
+    w_ref = compiled.cross3(r, v) / (r @ r)
+    angle_vec, rate_rel = errors_kernel(q_ref, q, w, w_ref)
+    return q_ref, angle_vec, rate_rel, compiled.q_rotate(compiled.q_conj(q), b_eci)
 
 
 @njit(cache=True)

@@ -19,12 +19,12 @@ def attitude_rate_errors(q_eci_ref: np.ndarray, q_eci_body: np.ndarray,
                          ) -> tuple[np.ndarray, np.ndarray]:
     """(2 sgn(q_e,w) q_e,vec, ω̂ − ω_ref in body axes): the error angles (first order) and
     the rate relative to the reference."""
-    return _errors(*(np.ascontiguousarray(x, dtype=float) for x in (
+    return errors_kernel(*(np.ascontiguousarray(x, dtype=float) for x in (
         q_eci_ref, q_eci_body, w_body_radps, w_ref_eci_radps)))
 
 
 @njit(cache=True)
-def _errors(q_ref, q, w, w_ref):
+def errors_kernel(q_ref, q, w, w_ref):
     """`attitude_rate_errors`, compiled (the same arithmetic as with the numpy helpers)."""
     q_e = compiled.q_mul(compiled.q_conj(q_ref), q)
     angle_vec = 2.0 * np.sign(q_e[0] if q_e[0] != 0 else 1.0) * q_e[1:]

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_ERA_RADPS
 from bench.astro.frames import (
     R3,
@@ -116,6 +117,15 @@ _NO_COVARIANCE = np.zeros((6, 6))  # stands for P = None in the compiled propaga
 
 
 @njit(cache=True)
+def _predict(R_earth, w_earth, r_ecef, v_ecef, r, v, P, R, dt_s, max_step_s, accel_noise_mps2):
+    """The fix in ECI (`from_rotating` with the onboard Earth model), the state and P
+    propagated to it (`propagate_state`) and S = P + R, in one compiled call."""
+    z_r, z_v = compiled.from_rotating(R_earth, w_earth, r_ecef, v_ecef)
+    r, v, P = _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2, True)
+    return z_r, z_v, r, v, P, P + R
+
+
+@njit(cache=True)
 def _fuse(r, v, P, S_inv, z_r, z_v, R):
     """The fix's update of the full state, ``K = P S⁻¹`` with ``S⁻¹ = (P + R)⁻¹`` handed in
     (numpy's LAPACK inverse), ``x ← x + K (z − x)``, Joseph form ``P ← (I − K) P (I − K)ᵀ
@@ -179,14 +189,17 @@ class GpsNavigator:
 
     def update(self, t_s: float, r_ecef_m, v_ecef_mps) -> None:
         """Fuse a fix time-tagged t_s (onboard seconds since the epoch)."""
-        z_r, z_v = self._to_eci(t_s, np.asarray(r_ecef_m, float), np.asarray(v_ecef_mps, float))
+        r_ecef, v_ecef = np.asarray(r_ecef_m, float), np.asarray(v_ecef_mps, float)
         c, R = self.config, self._R
         if not self.initialised:
+            z_r, z_v = self._to_eci(t_s, r_ecef, v_ecef)
             self.t_s, self.r_eci_m, self.v_eci_mps, self.P = t_s, z_r, z_v, R.copy()
             self._cache = {}
             return
-        r, v, P = propagate_state(self.r_eci_m, self.v_eci_mps, self.P, t_s - self.t_s, c)
-        x, self.P = _fuse(r, v, P, np.linalg.inv(P + R), z_r, z_v, R)
+        z_r, z_v, r, v, P, S = _predict(*self._earth(t_s), r_ecef, v_ecef, self.r_eci_m,
+                                        self.v_eci_mps, self.P, R, float(t_s - self.t_s),
+                                        c.max_step_s, c.accel_noise_mps2)
+        x, self.P = _fuse(r, v, P, np.linalg.inv(S), z_r, z_v, R)
         self.t_s, self.r_eci_m, self.v_eci_mps = t_s, x[:3], x[3:]
         self._cache = {}
 
