@@ -348,6 +348,35 @@ def test_lvlh_errors_kernel_equals_the_python_functions_bit_for_bit():
             assert np.array_equal(g, x)
 
 
+def test_bdot_dipole_is_the_numpy_expression_bit_for_bit():
+    """The compiled B-dot law against its numpy form (unit vectors by np.linalg.norm, the
+    per-axis saturation), saturated or not, and with a NaN reading."""
+    rng = np.random.default_rng(16)
+    for _ in range(2000):
+        b1, b2 = rng.normal(size=(2, 3)) * 3e-5
+        dt, k = float(rng.uniform(0.2, 2.0)), float(10.0 ** rng.uniform(-5, -2))
+        u1, n2 = b1 / np.linalg.norm(b1), float(np.linalg.norm(b2))
+        want = saturate_per_axis(-(k / n2) * (b2 / n2 - u1) / dt, 0.2)
+        assert np.array_equal(bdot_dipole(b1, b2, dt, k, 0.2), want)
+    b1, b2 = np.array([1e-5, 1e-5, 0.0]), np.array([np.nan, 1e-5, 0.0])
+    n2 = float(np.linalg.norm(b2))
+    want = saturate_per_axis(-(1.0 / n2) * (b2 / n2 - b1 / np.linalg.norm(b1)) / 1.0, 0.2)
+    assert np.array_equal(bdot_dipole(b1, b2, 1.0, 1.0, 0.2), want, equal_nan=True)
+
+
+def test_coarse_norm_helpers_are_numpys():
+    """`coarse._norm` and `_max_attitude_variance` give numpy's values (NaN propagating)."""
+    from bench.fsw.coarse import _max_attitude_variance, _norm
+    rng = np.random.default_rng(18)
+    for _ in range(1000):
+        v = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3)
+        P = rng.normal(size=(6, 6))
+        assert _norm(v) == float(np.linalg.norm(v))
+        assert _max_attitude_variance(P) == float(np.max(np.diag(P)[:3]))
+    P[1, 1] = np.nan
+    assert math.isnan(_max_attitude_variance(P))
+
+
 def test_saturate_per_axis_is_the_numpy_expression_bit_for_bit():
     """Scalar peak search, numpy's result: m (m_max / max|m_i|) above the limit, a NaN axis
     scaling nothing."""

@@ -433,6 +433,23 @@ def test_rate_from_two_samples_in_a_pure_rotation_with_a_constant_field():
     assert np.linalg.norm(printed + _perp(w, b1)) < 1e-2 * np.linalg.norm(_perp(w, b1))
 
 
+def test_rate_from_two_samples_is_its_numpy_expression_bit_for_bit():
+    """The compiled core (`mekf_kernels.two_sample_rate`) against the numpy expression it
+    replaced, with and without the model's field rate; a zero mean field still raises."""
+    from bench.astro.vector import cross3
+    rng = np.random.default_rng(19)
+    for _ in range(2000):
+        b1, b2, bm = rng.normal(size=(3, 3)) * 3e-5
+        dt = float(rng.uniform(0.1, 10.0))
+        b_mid = 0.5 * (b1 + b2)
+        for model in (None, bm):
+            bdot = (b2 - b1) / dt if model is None else (b2 - b1) / dt - model
+            want = -cross3(b_mid, bdot) / float(b_mid @ b_mid)
+            assert np.array_equal(rate_from_two_field_samples(b1, b2, dt, model), want)
+    with pytest.raises(ValueError, match="average to zero"):
+        rate_from_two_field_samples(np.ones(3), -np.ones(3), 1.0)
+
+
 def test_rate_from_two_samples_needs_the_model_field_rate_along_the_orbit():
     """The field along the orbit turns at ~2n: without subtracting the model's rate of
     change the rate is biased by that much; with it, ω⊥ is recovered to 1e-3."""

@@ -67,7 +67,7 @@ def R_ecef_eci_gmst(epoch: Epoch) -> np.ndarray:
 def R_ecef_eci_gmst_after(epoch: Epoch, dt_s: float) -> np.ndarray:
     """``R_ecef_eci_gmst(epoch.plus_seconds(dt_s))``, with GMST in one compiled call
     (`gmst.gmst_paper_after_rad`): the onboard Earth model at a time since the epoch."""
-    return R3(gmst_paper_after_rad(epoch, dt_s))
+    return compiled.R3(gmst_paper_after_rad(epoch, dt_s))
 
 
 def to_rotating(R, w, r_in, v_in=None):

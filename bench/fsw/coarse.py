@@ -316,14 +316,14 @@ class CoarseAdcs:
             self.prev, self.last = self.last, _Clean(m.t_s, np.asarray(m.b_sensor_T, float))
             if self.prev is not None:
                 dt = self.last.t_s - self.prev.t_s
-                rate_perp = float(np.linalg.norm(rate_from_two_field_samples(
-                    self.prev.b_body_T, self.last.b_body_T, dt)))
+                rate_perp = _norm(rate_from_two_field_samples(self.prev.b_body_T,
+                                                              self.last.b_body_T, dt))
             self._filter(m)
         # The mode logic's rate in COARSE_POINT: the filter's (two-sample rates are corrupted
         # by rod contamination when flight rule 1 is off); in DETUMBLE |w_perp| from two
         # readings.
         if self.modes.mode == "COARSE_POINT" and st is not None and self.mekf.state is not None:
-            rate_perp = float(np.linalg.norm(self.mekf.state.w_body_radps))
+            rate_perp = _norm(self.mekf.state.w_body_radps)
         self._update_mode(t, rate_perp)
         if self.mekf.state is not None:  # to the start of this cycle, where the torque changes
             r, _ = self.nav.state_at(t)
@@ -393,7 +393,9 @@ class CoarseAdcs:
             with np.errstate(over="ignore", invalid="ignore"):
                 self._propagate(m.t_s, r, b_model, f)
                 resets = f.state.n_covariance_resets
-                f.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model)
+                # the score ranks a bank's filters; with no rivals left it is not needed
+                f.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model,
+                             score=bool(self.rivals))
             st = f.state
             if st.n_covariance_resets != resets and not self._noise_switched:
                 self._hold_torque_bias(f)  # the divergence guard's P0 released the held states
@@ -417,7 +419,7 @@ class CoarseAdcs:
             sigma_max = c.point_sigma_exit_deg
         pointing = (self.modes.mode == "COARSE_POINT" and st is not None and self.gains is not None
                     and not self.rivals and t - self.filter_start_s >= c.filter_settle_s
-                    and math.sqrt(float(np.max(np.diag(st.P)[:3]))) < sigma_max * DEG)
+                    and math.sqrt(_max_attitude_variance(st.P)) < sigma_max * DEG)
         if pointing and self.pointing_since_s is None:
             self.pointing_since_s = t
         elif not pointing:
@@ -541,6 +543,17 @@ class CoarseAdcs:
 
     def _estimate(self, t: float) -> Estimate | None:
         return estimate_message(self.mekf.state, self.nav, t)
+
+
+def _norm(v: np.ndarray) -> float:
+    """``np.linalg.norm`` of a vector, which is ``sqrt(v·v)``, without its overhead."""
+    return math.sqrt(float(v @ v))
+
+
+def _max_attitude_variance(P: np.ndarray) -> float:
+    """``np.max(np.diag(P)[:3])`` (NaN if one is NaN), without numpy's overhead."""
+    d = (float(P[0, 0]), float(P[1, 1]), float(P[2, 2]))
+    return math.nan if any(x != x for x in d) else max(d)
 
 
 @njit(cache=True)

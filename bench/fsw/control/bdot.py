@@ -17,6 +17,7 @@ direction is kept.
 import math
 
 import numpy as np
+from numba import njit
 
 from bench.astro.vector import floats
 
@@ -36,9 +37,23 @@ def saturate_per_axis(m_Am2: np.ndarray, m_max_Am2: float) -> np.ndarray:
 
 def bdot_dipole(b_prev_body_T: np.ndarray, b_now_body_T: np.ndarray, dt_s: float,
                 gain: float, m_max_Am2: float) -> np.ndarray:
-    """The B-dot dipole (A m^2, body axes) from two field samples dt_s apart."""
-    u_prev = b_prev_body_T / np.linalg.norm(b_prev_body_T)
-    b_norm = float(np.linalg.norm(b_now_body_T))
-    u_now = b_now_body_T / b_norm
+    """The B-dot dipole (A m^2, body axes) from two field samples dt_s apart:
+    ``u = b/|b|``, ``m = -(k/|b_now|) (u_now - u_prev)/dt``, saturated (compiled)."""
+    return _bdot(np.ascontiguousarray(b_prev_body_T, dtype=float),
+                 np.ascontiguousarray(b_now_body_T, dtype=float), float(dt_s), float(gain),
+                 float(m_max_Am2))
+
+
+@njit(cache=True)
+def _bdot(b_prev, b_now, dt_s, gain, m_max):
+    """`bdot_dipole` in the numpy expressions' order (``norm = sqrt(b·b)``, as numpy's)."""
+    u_prev = b_prev / np.sqrt(b_prev @ b_prev)
+    b_norm = np.sqrt(b_now @ b_now)
+    u_now = b_now / b_norm
     m = -(gain / b_norm) * (u_now - u_prev) / dt_s
-    return saturate_per_axis(m, m_max_Am2)
+    peak = 0.0
+    for x in m:
+        if x != x:
+            return m  # a NaN axis: nothing to scale (saturate_per_axis)
+        peak = max(peak, abs(x))
+    return m * (m_max / peak) if peak > m_max else m

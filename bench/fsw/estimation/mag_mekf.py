@@ -61,7 +61,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bench.astro.quaternion import q_conj, q_mul, q_normalize, q_rotate, q_to_rotvec
-from bench.astro.vector import cross3
 from bench.fsw.estimation import mekf_kernels as kernels
 from bench.fsw.estimation.mekf_kernels import discretize, expm_taylor, skew
 
@@ -224,7 +223,7 @@ class MagMekfState:
     n_covariance_resets: how many times the divergence guard reset P to P0.
     n_rejected: updates not applied by the innovation gate.
     neg_log_likelihood: −ln p of the innovation sequence since `MagMekf.initialize`,
-        Σ ½(νᵀS⁻¹ν + ln det 2πS) over every magnetometer update (gated ones included):
+        Σ ½(νᵀS⁻¹ν + ln det 2πS) over every scored magnetometer update (gated ones included):
         the score that ranks rival filters started from different attitudes (multiple-model
         estimation, Bar-Shalom, Li & Kirubarajan, "Estimation with Applications to Tracking
         and Navigation", 2001, §11.6.2).
@@ -515,7 +514,7 @@ class MagMekf:
         return s
 
     def update_mag(self, t_s: float, b_meas_body_T: np.ndarray,
-                   b_model_eci_T: np.ndarray) -> np.ndarray:
+                   b_model_eci_T: np.ndarray, *, score: bool = True) -> np.ndarray:
         """Correct with one magnetometer sample; return the innovation ν.
 
         b_meas_body_T: the measured field in body axes (sensor-to-body rotation, bias and
@@ -526,7 +525,9 @@ class MagMekf:
         ``q̂ ← q̂ ⊗ δq(δθ)``, ``ω̂ ← ω̂ + δω``. The reset also maps the covariance to the new
         reference: the error after the reset is ``(I − ½[δθ×])(δθ_true − δθ)`` to second
         order (BCH on ``δq(δθ)⁻¹ ⊗ δq(δθ_true)``), so ``P ← G P Gᵀ``,
-        ``G = diag(I − ½[δθ×], I)``. Records ``state.nis = νᵀ S⁻¹ ν``.
+        ``G = diag(I − ½[δθ×], I)``. Records ``state.nis = νᵀ S⁻¹ ν`` and, with ``score``,
+        adds the update's term to ``state.neg_log_likelihood`` (a filter with no rivals
+        can skip it: its log-determinant is the update's largest cost after the gain).
         """
         s = self._require_state()
         if abs(float(t_s) - s.t_s) > 1e-6:
@@ -540,7 +541,7 @@ class MagMekf:
             bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, c.linearization_noise, 2.0)
         if not ok:
             raise ValueError("cannot normalise a zero field vector")
-        return self._correct(nu, H, S, r * np.eye(3))
+        return self._correct(nu, H, S, r * np.eye(3), score)
 
     def update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,
                         R_body_rad2: np.ndarray) -> np.ndarray:
@@ -565,14 +566,15 @@ class MagMekf:
         self._guard(nis)
         return nu.copy()
 
-    def _correct(self, nu: np.ndarray, H: np.ndarray, S: np.ndarray, R: np.ndarray
-                 ) -> np.ndarray:
+    def _correct(self, nu: np.ndarray, H: np.ndarray, S: np.ndarray, R: np.ndarray,
+                 score: bool = True) -> np.ndarray:
         """Gate, Kalman gain (Eq. 53), Joseph covariance, multiplicative reset
         (`mekf_kernels.correct`), then the divergence guard."""
         s, c = self.state, self.config
         nis, applied, dx, P = kernels.correct(s.P, nu, H, S, R, c.gate_nis)
         s.innovation, s.nis = nu, nis
-        s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
+        if score:
+            s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
         if not applied:  # an outlier (e.g. a reading with the rods on): not applied
             s.n_rejected += 1
             self._guard(nis)
@@ -650,15 +652,13 @@ def rate_from_two_field_samples(b1_body_T: np.ndarray, b2_body_T: np.ndarray, dt
     ``|b̂_eci × db_eci/dt| / |b_eci|`` (~2n); magnitude changes of the field do not bias
     ω⊥, only the rotation of its direction does.
     """
-    b1 = np.asarray(b1_body_T, dtype=float)
-    b2 = np.asarray(b2_body_T, dtype=float)
     if not dt_s > 0.0:
         raise ValueError(f"dt_s = {dt_s!r}: expected > 0")
-    b_mid = 0.5 * (b1 + b2)
-    n2 = float(b_mid @ b_mid)
-    if not n2 > 0.0:
+    with_model = bdot_model_body_Tps is not None
+    w, ok = kernels.two_sample_rate(
+        np.ascontiguousarray(b1_body_T, dtype=float), np.ascontiguousarray(b2_body_T, dtype=float),
+        float(dt_s), np.ascontiguousarray(bdot_model_body_Tps, dtype=float) if with_model
+        else _NONE3, with_model)
+    if not ok:
         raise ValueError("field samples average to zero: rate undefined")
-    bdot = (b2 - b1) / dt_s
-    if bdot_model_body_Tps is not None:
-        bdot = bdot - np.asarray(bdot_model_body_Tps, dtype=float)
-    return -cross3(b_mid, bdot) / n2
+    return w

@@ -302,3 +302,18 @@ def _pairwise_sum_9(a):
 def reset_attitude(q, dtheta_rad):
     """The multiplicative reset ``q̂ ← normalize(q̂ ⊗ δq(δθ))``."""
     return _normalize_dot(_mul(q, _from_rotvec(dtheta_rad)))
+
+
+@njit(cache=True)
+def two_sample_rate(b1, b2, dt_s, bdot_model, use_model):
+    """`mag_mekf.rate_from_two_field_samples` after its argument checks: (ω⊥, ok), ok False
+    when the samples average to zero."""
+    b_mid = 0.5 * (b1 + b2)
+    n2 = b_mid @ b_mid
+    if not n2 > 0.0:
+        return np.zeros(3), False
+    bdot = (b2 - b1) / dt_s
+    if use_model:
+        bdot = bdot - bdot_model
+    return -_cross(b_mid, bdot) / n2, True
+
