@@ -3,10 +3,12 @@
 Run: .venv/bin/python benchmarks/bench_montecarlo.py [--runs 4] [--hours 3]
 
 Prints (1) the machine's own ceiling: wall time of one bare `mj_step` loop of the Prox-1 model
-alone vs two of them side by side in two processes (ideal: equal); (2) runs per minute of
-`scenarios/mc_detumble_v1.toml` (coarse detumble, flight software in the loop, no telemetry)
-with 1 and 2 local workers, and the parallel efficiency (2-worker speed-up / 2) against that
-ceiling. The machine is shared: repeat and quote medians.
+alone vs two of them side by side in two processes (ideal: equal); (2) the same for a plain
+Python loop reading a working set of `--working-set-mb` (default 8 MB, beyond one core's L2),
+the ceiling for code whose data and code do not stay in a core's own caches; (3) runs per minute
+of `scenarios/mc_detumble_v1.toml` (coarse detumble, flight software in the loop, no telemetry)
+with 1 and 2 local workers, and the parallel efficiency (2-worker speed-up / 2) against both
+ceilings. The machine is shared: repeat and quote medians.
 """
 
 import argparse
@@ -30,12 +32,30 @@ def _bare_loop(n_steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def ceiling(n_steps: int) -> tuple[float, float]:
+def _python_loop(working_set_mb: float) -> float:
+    """Random reads over a list of ints of about `working_set_mb` (a Python int and its list
+    slot take ~36 bytes): a pure-interpreter load whose data outgrow a core's L2."""
+    import random
+
+    n = int(working_set_mb * 1e6 / 36)
+    data = list(range(n))
+    rng = random.Random(1)
+    order = [rng.randrange(n) for _ in range(1 << 16)]
+    t0 = time.perf_counter()
+    total = 0
+    for _ in range(40):
+        for i in order:
+            total += data[i] & 1
+    return time.perf_counter() - t0
+
+
+def ceiling(work, arg) -> tuple[float, float]:
+    """Wall of `work(arg)` alone and the slower of two side by side, each in a fresh process."""
     ctx = mp.get_context("spawn")
     with ctx.Pool(1) as pool:
-        one = pool.apply(_bare_loop, (n_steps,))
+        one = pool.apply(work, (arg,))
     with ctx.Pool(2) as pool:
-        two = max(pool.map(_bare_loop, [n_steps, n_steps]))
+        two = max(pool.map(work, [arg, arg]))
     return one, two
 
 
@@ -55,11 +75,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=4, help="runs per campaign (even)")
     parser.add_argument("--hours", type=float, default=3.0, help="simulated hours per run")
+    parser.add_argument("--working-set-mb", type=float, default=8.0,
+                        help="working set of the plain Python ceiling loop")
     args = parser.parse_args()
-    one, two = ceiling(200_000)
+    one, two = ceiling(_bare_loop, 200_000)
     ceiling_eff = one / two
     print(f"bare mj_step, 200,000 steps: 1 process {one:.2f} s, 2 side by side {two:.2f} s "
           f"-> machine ceiling {ceiling_eff:.1%} parallel efficiency")
+    p_one, p_two = ceiling(_python_loop, args.working_set_mb)
+    python_eff = p_one / p_two
+    print(f"Python loop over {args.working_set_mb:g} MB: 1 process {p_one:.2f} s, 2 side by side "
+          f"{p_two:.2f} s -> {python_eff:.1%}")
     duration = args.hours * 3600.0
     w1 = campaign(args.runs, 1, duration)
     w2 = campaign(args.runs, 2, duration)
@@ -67,7 +93,8 @@ def main() -> None:
     print(f"{args.runs} runs of {args.hours:g} h ({SCENARIO.name}): 1 worker {w1:.1f} s "
           f"({60 * args.runs / w1:.1f} runs/min), 2 workers {w2:.1f} s "
           f"({60 * args.runs / w2:.1f} runs/min)")
-    print(f"parallel efficiency {eff:.1%}; against the machine's ceiling {eff / ceiling_eff:.1%}")
+    print(f"parallel efficiency {eff:.1%}; against the machine's ceiling {eff / ceiling_eff:.1%} "
+          f"(against the Python loop's {eff / python_eff:.1%})")
 
 
 if __name__ == "__main__":

@@ -365,16 +365,18 @@ def test_bdot_dipole_is_the_numpy_expression_bit_for_bit():
 
 
 def test_coarse_norm_helpers_are_numpys():
-    """`coarse._norm` and `_max_attitude_variance` give numpy's values (NaN propagating)."""
-    from bench.fsw.coarse import _max_attitude_variance, _norm
+    """`coarse._norm`, `_max_attitude_variance` and `_max_abs` give numpy's values (NaN
+    propagating)."""
+    from bench.fsw.coarse import _max_abs, _max_attitude_variance, _norm
     rng = np.random.default_rng(18)
     for _ in range(1000):
         v = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3)
         P = rng.normal(size=(6, 6))
         assert _norm(v) == float(np.linalg.norm(v))
+        assert _max_abs(v) == float(np.max(np.abs(v)))
         assert _max_attitude_variance(P) == float(np.max(np.diag(P)[:3]))
-    P[1, 1] = np.nan
-    assert math.isnan(_max_attitude_variance(P))
+    P[1, 1] = v[2] = np.nan
+    assert math.isnan(_max_attitude_variance(P)) and math.isnan(_max_abs(v))
 
 
 def test_saturate_per_axis_is_the_numpy_expression_bit_for_bit():

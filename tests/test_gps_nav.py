@@ -147,3 +147,26 @@ def test_iau2006_earth_model_between_full_evaluations():
         r_full, v_full = ecef_to_eci(e, r, v)
         assert np.linalg.norm(r_eci - r_full) < bound * np.linalg.norm(r), t
         assert np.linalg.norm(v_eci - v_full) < bound * np.linalg.norm(v) + 1e-12, t
+
+
+@pytest.mark.parametrize("frame", ["gmst", "iau2006"])
+def test_estimate_message_is_the_filter_and_navigator_state(frame):
+    """`estimate_message` (one compiled call for the copies and sigmas, `ecef_state_at` for
+    the position): sqrt(diag P) and the navigator's `to_ecef(state_at)`, bit for bit, and
+    copies that do not alias the filter's state."""
+    from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
+    from bench.fsw.estimation.message import estimate_message
+
+    nav = GpsNavigator(GpsNavConfig(frame=frame), Epoch.from_iso("2026-03-20T12:00:00Z"))
+    r, v = np.array([6.9e6, 1.0e5, 2.0e5]), np.array([-100.0, 7.5e3, 1.0e3])
+    for k in range(3):
+        nav.update(float(k), r + 10.0 * k, v)
+    f = MagMekf(MagMekfConfig(), np.diag([1.0, 2.0, 3.0]))
+    f.initialize(np.array([0.6, 0.0, 0.8, 0.0]), np.array([1e-3, 0.0, -2e-3]), 2.0)
+    est = estimate_message(f.state, nav, 2.5)
+    sd = np.sqrt(np.diag(f.state.P))
+    assert np.array_equal(est.sigma_att_rad, sd[:3]) and np.array_equal(est.sigma_w_radps, sd[3:6])
+    assert np.array_equal(est.q_eci_body, f.state.q_eci_body)
+    assert est.q_eci_body is not f.state.q_eci_body and est.w_body_radps is not f.state.w_body_radps
+    want = nav.to_ecef(2.5, *nav.state_at(2.5))
+    assert np.array_equal(est.r_ecef_m, want[0]) and np.array_equal(est.v_ecef_mps, want[1])

@@ -470,7 +470,7 @@ class CoarseAdcs:
         c = self.c
         if c.hold_law != "periodic_lqr":
             return
-        err = float(np.max(np.abs(error_angles_321(q_ref, q_est))))
+        err = _max_abs(error_angles_321(q_ref, q_est))
         if self.holding:
             self.holding = err < c.hold_exit_deg * DEG
             if not self.holding:
@@ -552,8 +552,16 @@ def _norm(v: np.ndarray) -> float:
 
 def _max_attitude_variance(P: np.ndarray) -> float:
     """``np.max(np.diag(P)[:3])`` (NaN if one is NaN), without numpy's overhead."""
-    d = (float(P[0, 0]), float(P[1, 1]), float(P[2, 2]))
-    return math.nan if any(x != x for x in d) else max(d)
+    return _nan_max((float(P[0, 0]), float(P[1, 1]), float(P[2, 2])))
+
+
+def _max_abs(v: np.ndarray) -> float:
+    """``np.max(np.abs(v))`` (NaN if one is NaN), without numpy's overhead."""
+    return _nan_max([abs(x) for x in v.tolist()])
+
+
+def _nan_max(values) -> float:
+    return math.nan if any(x != x for x in values) else max(values)
 
 
 @njit(cache=True)

@@ -205,6 +205,15 @@ class GpsNavigator:
 
     def state_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Onboard ECI position and velocity at t_s (propagated from the last fix)."""
+        r, v = self._state(t_s)
+        return r.copy(), v.copy()
+
+    def ecef_state_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """``to_ecef(t_s, *state_at(t_s))``: the onboard state at t_s in ECEF."""
+        return compiled.to_rotating(*self._earth(t_s), *self._state(t_s))
+
+    def _state(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """`state_at` without the copies (the cached arrays: not to be changed)."""
         if not self.initialised:
             raise RuntimeError("no GPS fix yet")
         hit = self._cache.get(t_s)
@@ -214,4 +223,4 @@ class GpsNavigator:
             r, v, _ = propagate_state(self.r_eci_m, self.v_eci_mps, None, t_s - self.t_s,
                                       self.config)
             hit = self._cache[t_s] = (r, v)
-        return hit[0].copy(), hit[1].copy()
+        return hit
