@@ -200,6 +200,37 @@ def test_fill_sets_timestamp_and_reorders_quaternion() -> None:
     assert (q.x, q.y, q.z, q.w) == (-0.5, 0.25, 0.75, 0.5)
 
 
+def test_fill_equals_setting_each_field() -> None:
+    """`fill` builds each message in one constructor call; on every declared channel, with
+    random values (NaN among them) as arrays, lists and tuples, the bytes equal a message
+    whose fields were set one by one through the protobuf API."""
+    rng = np.random.default_rng(5)
+    classes = build_messages(CHANNELS)
+    for ch in CHANNELS:
+        cls = classes[ch.topic]
+        for trial in range(20):
+            values, ref = {}, cls()
+            ref.timestamp.seconds, ref.timestamp.nanos = 1_700_000_000 + trial, 123_456_789
+            for f in ch.fields:
+                if f.kind in (Kind.VEC3, Kind.QUAT):
+                    n = 3 if f.kind is Kind.VEC3 else 4
+                    a = rng.normal(size=n)
+                    a[trial % n] = np.nan if trial % 5 == 0 else a[trial % n]
+                    values[f.name] = (a, a.tolist(), tuple(a.tolist()))[trial % 3]
+                    sub = getattr(ref, f.name)
+                    if f.kind is Kind.VEC3:
+                        sub.x, sub.y, sub.z = a.tolist()
+                    else:
+                        sub.w, sub.x, sub.y, sub.z = a.tolist()
+                else:
+                    v = {Kind.DOUBLE: float(rng.normal()), Kind.INT: int(rng.integers(-9, 9)),
+                         Kind.BOOL: bool(trial % 2), Kind.STRING: f"s{trial}"}[f.kind]
+                    values[f.name] = v
+                    setattr(ref, f.name, v)
+            got = fill(cls, (1_700_000_000 + trial) * 10**9 + 123_456_789, values)
+            assert got.SerializeToString() == ref.SerializeToString(), ch.topic
+
+
 def test_fill_rejects_missing_unknown_and_misshaped_fields() -> None:
     cls = build_messages(CHANNELS)["/fsw/command"]
     with pytest.raises(KeyError, match="missing fields"):

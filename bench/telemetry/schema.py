@@ -27,7 +27,7 @@ import enum
 import functools
 import keyword
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -205,8 +205,10 @@ _MSG_QUAT = f"{PACKAGE}.{_QUATERNION}"
 
 
 @functools.lru_cache(maxsize=256)
-def _plan(msg_class: type) -> tuple[tuple[tuple[str, Kind], ...], frozenset[str]]:
-    """(field name, kind) for every field after the timestamp, read once per class."""
+def _plan(msg_class: type) -> tuple[tuple[tuple[str, Callable[[Any, str], Any]], ...],
+                                    frozenset[str]]:
+    """(field name, converter to the constructor's value) for every field after the
+    timestamp, read once per class."""
     plan = []
     for fd in msg_class.DESCRIPTOR.fields[1:]:
         if fd.message_type is None:
@@ -218,8 +220,36 @@ def _plan(msg_class: type) -> tuple[tuple[tuple[str, Kind], ...], frozenset[str]
             }[fd.type]
         else:
             kind = {_MSG_VEC3: Kind.VEC3, _MSG_QUAT: Kind.QUAT}[fd.message_type.full_name]
-        plan.append((fd.name, kind))
+        plan.append((fd.name, _CONVERTERS[kind]))
     return tuple(plan), frozenset(name for name, _ in plan)
+
+
+def _vec3_fields(v: Any, name: str) -> dict[str, float]:
+    try:
+        x, y, z = v.tolist() if hasattr(v, "tolist") else v
+    except ValueError:
+        _components(v, 3, name)  # raises, naming the field
+        raise
+    return {"x": float(x), "y": float(y), "z": float(z)}
+
+
+def _quat_fields(v: Any, name: str) -> dict[str, float]:
+    try:
+        w, x, y, z = v.tolist() if hasattr(v, "tolist") else v
+    except ValueError:
+        _components(v, 4, name)  # raises, naming the field
+        raise
+    return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}  # scalar last
+
+
+_CONVERTERS: dict[Kind, Callable[[Any, str], Any]] = {
+    Kind.DOUBLE: lambda v, name: float(v),
+    Kind.VEC3: _vec3_fields,
+    Kind.QUAT: _quat_fields,
+    Kind.INT: lambda v, name: int(v),
+    Kind.BOOL: lambda v, name: bool(v),
+    Kind.STRING: lambda v, name: str(v),
+}
 
 
 def quat_wxyz_to_msg(q_wxyz: Sequence[float], msg: Any) -> Any:
@@ -262,27 +292,11 @@ def fill(msg_class: type, t_unix_ns: int, values: Mapping[str, Any]) -> Any:
         raise KeyError(
             f"{msg_class.DESCRIPTOR.full_name}: missing fields {missing}, unknown fields {unknown}"
         )
-    msg = msg_class()
     t = int(t_unix_ns)
-    ts = msg.timestamp
-    ts.seconds = t // _NS_PER_S
-    ts.nanos = t % _NS_PER_S
-    for name, kind in plan:
-        v = values[name]
-        if kind is Kind.DOUBLE:
-            setattr(msg, name, float(v))
-        elif kind is Kind.VEC3:
-            sub = getattr(msg, name)
-            sub.x, sub.y, sub.z = _components(v, 3, name)
-        elif kind is Kind.QUAT:
-            quat_wxyz_to_msg(_components(v, 4, name), getattr(msg, name))
-        elif kind is Kind.INT:
-            setattr(msg, name, int(v))
-        elif kind is Kind.BOOL:
-            setattr(msg, name, bool(v))
-        else:
-            setattr(msg, name, str(v))
-    return msg
+    # One constructor call with every field (sub-messages as dicts): the same message as
+    # setting the fields one by one, at less than half the cost.
+    fields = {name: convert(values[name], name) for name, convert in plan}
+    return msg_class(timestamp={"seconds": t // _NS_PER_S, "nanos": t % _NS_PER_S}, **fields)
 
 
 # --- documentation ---------------------------------------------------------------------------
