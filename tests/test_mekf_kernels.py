@@ -369,3 +369,36 @@ def test_mag_innovation_equals_the_numpy_measurement_model_bit_for_bit(normalize
             assert np.array_equal(got, want)
         d = rng.normal(size=3) * 1e-3
         assert np.array_equal(k.reset_attitude(q, d), q_normalize(q_mul(q, q_from_rotvec(d))))
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+def test_mag_update_is_its_parts_in_order(normalize):
+    """`mag_update` (one call per magnetometer update) against the three kernels it chains,
+    each held to the numpy code above: `mag_innovation`, `correct` with R = r I, and the reset
+    of q (`reset_attitude`) and ω, bit for bit; gated updates leave the state unchanged and a
+    zero field reports not ok."""
+    rng = np.random.default_rng(21)
+    gated = 0
+    for _ in range(300):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        w = rng.normal(size=3) * 1e-3
+        b_model, b_meas = rng.normal(size=(2, 3)) * 3e-5
+        A = rng.normal(size=(9, 9))
+        P = A @ A.T * 10.0 ** rng.uniform(-6, -2)
+        beta = rng.normal(size=3) * 1e-7
+        gate = float(rng.choice([1e-9, 1e9]))
+        nu, H, S, r, _ = k.mag_innovation(q, b_meas, b_model, P, 1.2e-7, normalize, 6, beta,
+                                          True, 2.0)
+        nis, applied, dx, P1 = k.correct(P, nu, H, S, r * np.eye(3), gate)
+        got = k.mag_update(q, w, P, b_meas, b_model, 1.2e-7, normalize, 6, beta, True, gate,
+                           2.0)
+        assert got[0] and np.array_equal(got[1], nu) and np.array_equal(got[2], S)
+        assert got[3] == nis and got[4] == applied and np.array_equal(got[5], dx)
+        q1, w1 = (k.reset_attitude(q, dx[0:3]), w + dx[3:6]) if applied else (q, w)
+        assert np.array_equal(got[6], q1) and np.array_equal(got[7], w1)
+        assert np.array_equal(got[8], P1)
+        gated += not applied
+    assert 0 < gated < 300
+    assert not k.mag_update(q, w, P, np.zeros(3), b_model, 1.2e-7, True, -1, beta, False, 5.0,
+                            2.0)[0]

@@ -535,13 +535,23 @@ class MagMekf:
                              "propagate() first")
         c = self.config
         bias_col = -1 if c.mag_bias_slice is None else c.mag_bias_slice.start
-        nu, H, S, r, ok = kernels.mag_innovation(
-            s.q_eci_body, np.asarray(b_meas_body_T, dtype=float),
-            np.asarray(b_model_eci_T, dtype=float), s.P, c.mag_noise_T, c.normalize_field,
-            bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, c.linearization_noise, 2.0)
+        ok, nu, S, nis, applied, dx, q, w, P = kernels.mag_update(
+            s.q_eci_body, s.w_body_radps, s.P, np.asarray(b_meas_body_T, dtype=float),
+            np.asarray(b_model_eci_T, dtype=float), c.mag_noise_T, c.normalize_field,
+            bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, c.linearization_noise,
+            c.gate_nis, 2.0)
         if not ok:
             raise ValueError("cannot normalise a zero field vector")
-        return self._correct(nu, H, S, r * np.eye(3), score)
+        s.innovation, s.nis = nu, nis
+        if score:
+            s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
+        if not applied:  # an outlier (e.g. a reading with the rods on): not applied
+            s.n_rejected += 1
+        else:
+            s.q_eci_body, s.w_body_radps, s.P = q, w, P
+            self._reset_extra_states(dx)
+        self._guard(nis)
+        return nu.copy()
 
     def update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,
                         R_body_rad2: np.ndarray) -> np.ndarray:
@@ -563,26 +573,6 @@ class MagMekf:
             self._reset_extra_states(dx)
         else:  # an outlier: not applied
             s.n_rejected += 1
-        self._guard(nis)
-        return nu.copy()
-
-    def _correct(self, nu: np.ndarray, H: np.ndarray, S: np.ndarray, R: np.ndarray,
-                 score: bool = True) -> np.ndarray:
-        """Gate, Kalman gain (Eq. 53), Joseph covariance, multiplicative reset
-        (`mekf_kernels.correct`), then the divergence guard."""
-        s, c = self.state, self.config
-        nis, applied, dx, P = kernels.correct(s.P, nu, H, S, R, c.gate_nis)
-        s.innovation, s.nis = nu, nis
-        if score:
-            s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
-        if not applied:  # an outlier (e.g. a reading with the rods on): not applied
-            s.n_rejected += 1
-            self._guard(nis)
-            return nu.copy()
-        s.q_eci_body = kernels.reset_attitude(s.q_eci_body, dx[0:3])
-        s.w_body_radps = s.w_body_radps + dx[3:6]
-        s.P = P
-        self._reset_extra_states(dx)
         self._guard(nis)
         return nu.copy()
 

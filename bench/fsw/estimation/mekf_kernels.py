@@ -199,7 +199,7 @@ def reset_jacobian(dtheta_rad, n_state):
 
 @njit(cache=True)
 def correct(P, nu, H, S, R, gate_nis):
-    """Kalman correction (`mag_mekf.MagMekf._correct`): ``nis = νᵀ S⁻¹ ν``; if nis ≤ gate,
+    """Kalman correction (`mag_update`, `attitude_update`): ``nis = νᵀ S⁻¹ ν``; if nis ≤ gate,
     ``K = P Hᵀ S⁻¹`` (Eq. 53; S symmetric), ``dx = K ν``, the Joseph form
     ``P = (I − KH) P (I − KH)ᵀ + K R Kᵀ``, then the reset ``P ← G P Gᵀ`` (`reset_jacobian`)
     and symmetrised. Returns (nis, applied, dx, P); not applied: dx zero, P unchanged."""
@@ -265,6 +265,23 @@ def mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize, mag_bias_c
     if with_linearization_noise:
         S = S + linearization_noise(h_pred, np.ascontiguousarray(P[0:3, 0:3]))
     return nu, H, S, r, True
+
+
+@njit(cache=True)
+def mag_update(q, w, P, b_meas, b_model_eci, mag_noise_T, normalize, mag_bias_col, mag_bias,
+               with_linearization_noise, gate_nis, two):
+    """One magnetometer update (`mag_mekf.MagMekf.update_mag`): `mag_innovation`, `correct`
+    with R = r I and, if applied, the reset of q (`reset_attitude`) and ω. Returns
+    (ok, ν, S, nis, applied, dx, q, w, P); ok False for a zero field (nothing else valid)."""
+    nu, H, S, r, ok = mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize,
+                                     mag_bias_col, mag_bias, with_linearization_noise, two)
+    if not ok:
+        return False, nu, S, 0.0, False, np.zeros(P.shape[0]), q, w, P
+    nis, applied, dx, P = correct(P, nu, H, S, r * np.eye(3), gate_nis)
+    if applied:
+        q = reset_attitude(q, dx[0:3])
+        w = w + dx[3:6]
+    return True, nu, S, nis, applied, dx, q, w, P
 
 
 @njit(cache=True)
