@@ -43,19 +43,27 @@ def _python_loop(working_set_mb: float) -> float:
     order = [rng.randrange(n) for _ in range(1 << 16)]
     t0 = time.perf_counter()
     total = 0
-    for _ in range(40):
+    for _ in range(400):  # ~2 s
         for i in order:
             total += data[i] & 1
     return time.perf_counter() - t0
 
 
+def _after(barrier, work, arg) -> float:
+    barrier.wait()  # both processes start their timed loops together
+    return work(arg)
+
+
 def ceiling(work, arg) -> tuple[float, float]:
-    """Wall of `work(arg)` alone and the slower of two side by side, each in a fresh process."""
+    """Wall of `work(arg)` alone and the slower of two side by side (started together), each
+    in a fresh process."""
     ctx = mp.get_context("spawn")
-    with ctx.Pool(1) as pool:
-        one = pool.apply(work, (arg,))
-    with ctx.Pool(2) as pool:
-        two = max(pool.map(work, [arg, arg]))
+    with ctx.Manager() as manager:
+        with ctx.Pool(1) as pool:
+            one = pool.apply(_after, (manager.Barrier(1), work, arg))
+        barrier = manager.Barrier(2)
+        with ctx.Pool(2) as pool:
+            two = max(pool.starmap(_after, [(barrier, work, arg)] * 2))
     return one, two
 
 

@@ -204,11 +204,14 @@ def test_ecef_to_geodetic_sofa_t_gc2gd():
 
 def test_ecef_to_geodetic_is_erfa_gc2gd():
     """The compiled call (`erfa_kernels.gc2gd`) returns erfa.gc2gd's doubles exactly, from
-    the centre to beyond GEO; a non-vector still goes through (and fails in) the wrapper."""
+    the centre and the poles to beyond GEO, for strided and integer input too; a non-vector
+    still goes to ERFA's own ufunc, which refuses it."""
     rng = np.random.default_rng(3)
-    for _ in range(2000):
-        r = rng.normal(size=3) * rng.choice([1e3, 6.4e6, 7e6, 4.2e7])
-        elong, phi, h = erfa.gc2gd(1, r)
+    cases = list(rng.normal(size=(2000, 3)) * rng.choice([1e3, 6.4e6, 7e6, 4.2e7], (2000, 1)))
+    cases += [np.zeros(3), np.array([0.0, 0.0, 6.4e6]), np.array([0.0, 0.0, -6.4e6]),
+              np.arange(6.0).reshape(3, 2)[:, 0] * 1e6, np.array([7000000, 0, 1])]
+    for r in cases:
+        elong, phi, h = erfa.gc2gd(1, np.asarray(r, dtype=float))
         assert ecef_to_geodetic(r) == (float(phi), float(elong), float(h))
     with pytest.raises(ValueError):
         ecef_to_geodetic([1.0, 2.0])

@@ -223,20 +223,32 @@ def test_erfa_kernels_are_the_wrapper():
     assert erfa_kernels.taiutc(2.0e6, 0.5)[2] == 1
 
 
+def test_erfa_kernels_refuse_a_library_without_the_routines():
+    """A library that does not export the ERFA routines stops the import with a clear error
+    (a compiled call to an unresolved symbol would crash the process instead)."""
+    import ctypes.util
+
+    with pytest.raises(ImportError, match="does not export eraTaiutc"):
+        erfa_kernels._register(ctypes.util.find_library("m"))
+
+
 def test_compiled_onboard_gmst_is_the_python_chain():
     """`gmst_paper_after_rad(e, dt)` is `gmst_paper_rad(e.plus_seconds(dt))` bit for bit:
-    random epochs 1990-2040 with DUT1 and offsets of either sign up to 30 days, across
-    the leap second of 2016-12-31, and (through the Python path, with ERFA's warning) in a
-    dubious year."""
+    random epochs 1990-2028 (ERFA's quiet range, so the compiled path: its `ok` checked)
+    with DUT1 and offsets of either sign up to 30 days, across the leap second of
+    2016-12-31, and (through the Python path, with ERFA's warning) in a dubious year."""
     import numpy as np
+
+    from bench.astro.gmst import _gmst_after
 
     rng = np.random.default_rng(7)
     for _ in range(2000):
-        e = Epoch.from_utc(int(rng.integers(1990, 2041)), int(rng.integers(1, 13)),
+        e = Epoch.from_utc(int(rng.integers(1990, 2029)), int(rng.integers(1, 13)),
                            int(rng.integers(1, 29)), int(rng.integers(0, 24)),
                            int(rng.integers(0, 60)), float(rng.uniform(0, 60)),
                            dut1_s=float(rng.uniform(-0.9, 0.9)))
         dt = float(rng.choice([rng.uniform(-30 * DAY_S, 30 * DAY_S), rng.integers(0, 20000)]))
+        assert _gmst_after(*e.tai(), dt, e.dut1_s)[1]
         assert gmst_paper_after_rad(e, dt) == gmst_paper_rad(e.plus_seconds(dt))
     leap = Epoch.from_iso("2016-12-31T23:59:55Z")
     for dt in np.arange(0.0, 10.0, 0.25):

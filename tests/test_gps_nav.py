@@ -167,6 +167,7 @@ def test_estimate_message_is_the_filter_and_navigator_state(frame):
     sd = np.sqrt(np.diag(f.state.P))
     assert np.array_equal(est.sigma_att_rad, sd[:3]) and np.array_equal(est.sigma_w_radps, sd[3:6])
     assert np.array_equal(est.q_eci_body, f.state.q_eci_body)
+    assert np.array_equal(est.w_body_radps, f.state.w_body_radps)
     assert est.q_eci_body is not f.state.q_eci_body and est.w_body_radps is not f.state.w_body_radps
     want = nav.to_ecef(2.5, *nav.state_at(2.5))
     assert np.array_equal(est.r_ecef_m, want[0]) and np.array_equal(est.v_ecef_mps, want[1])

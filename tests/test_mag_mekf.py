@@ -710,3 +710,25 @@ def test_linearization_noise_is_the_covariance_of_the_second_order_term():
         ref = np.array([[2.0 * float(np.sum(A[i] * A[j].T)) for j in range(3)]
                         for i in range(3)])
         assert np.array_equal(linearization_noise(b, P), ref)
+
+
+def test_an_unscored_update_is_the_same_update():
+    """`update_mag(..., score=False)` (a filter with no rivals left) gives the same estimate,
+    covariance and NIS as a scored one and leaves the likelihood where it was."""
+    rng = np.random.default_rng(23)
+    cfg = MagMekfConfig()
+    a, b = MagMekf(cfg, np.diag([1.0, 2.0, 3.0])), MagMekf(cfg, np.diag([1.0, 2.0, 3.0]))
+    for f in (a, b):
+        f.initialize(np.array([0.6, 0.0, 0.8, 0.0]), np.array([1e-3, 0.0, -2e-3]), 0.0)
+    for k in range(1, 20):
+        b_model, b_meas = rng.normal(size=(2, 3)) * 3e-5
+        for f in (a, b):
+            f.propagate(float(k))
+        nll_b = b.state.neg_log_likelihood
+        a.update_mag(float(k), b_meas, b_model)
+        b.update_mag(float(k), b_meas, b_model, score=False)
+        for x, y in ((a.state.q_eci_body, b.state.q_eci_body), (a.state.P, b.state.P),
+                     (a.state.w_body_radps, b.state.w_body_radps)):
+            assert np.array_equal(x, y)
+        assert a.state.nis == b.state.nis and b.state.neg_log_likelihood == nll_b
+    assert a.state.neg_log_likelihood != 0.0

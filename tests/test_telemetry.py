@@ -202,7 +202,8 @@ def test_fill_sets_timestamp_and_reorders_quaternion() -> None:
 
 def test_fill_equals_setting_each_field() -> None:
     """`fill` builds each message in one constructor call; on every declared channel, with
-    random values (NaN among them) as arrays, lists and tuples, the bytes equal a message
+    random values (NaN among them) as arrays, lists and tuples, zero vectors and scalars and a
+    zero timestamp (where proto3's field presence could differ), the bytes equal a message
     whose fields were set one by one through the protobuf API."""
     rng = np.random.default_rng(5)
     classes = build_messages(CHANNELS)
@@ -210,11 +211,13 @@ def test_fill_equals_setting_each_field() -> None:
         cls = classes[ch.topic]
         for trial in range(20):
             values, ref = {}, cls()
-            ref.timestamp.seconds, ref.timestamp.nanos = 1_700_000_000 + trial, 123_456_789
+            zero = trial == 7
+            t_s, t_ns = (0, 0) if zero else (1_700_000_000 + trial, 123_456_789)
+            ref.timestamp.seconds, ref.timestamp.nanos = t_s, t_ns
             for f in ch.fields:
                 if f.kind in (Kind.VEC3, Kind.QUAT):
                     n = 3 if f.kind is Kind.VEC3 else 4
-                    a = rng.normal(size=n)
+                    a = np.zeros(n) if zero else rng.normal(size=n)
                     a[trial % n] = np.nan if trial % 5 == 0 else a[trial % n]
                     values[f.name] = (a, a.tolist(), tuple(a.tolist()))[trial % 3]
                     sub = getattr(ref, f.name)
@@ -225,9 +228,10 @@ def test_fill_equals_setting_each_field() -> None:
                 else:
                     v = {Kind.DOUBLE: float(rng.normal()), Kind.INT: int(rng.integers(-9, 9)),
                          Kind.BOOL: bool(trial % 2), Kind.STRING: f"s{trial}"}[f.kind]
+                    v = type(v)() if zero else v
                     values[f.name] = v
                     setattr(ref, f.name, v)
-            got = fill(cls, (1_700_000_000 + trial) * 10**9 + 123_456_789, values)
+            got = fill(cls, t_s * 10**9 + t_ns, values)
             assert got.SerializeToString() == ref.SerializeToString(), ch.topic
 
 
@@ -237,8 +241,10 @@ def test_fill_rejects_missing_unknown_and_misshaped_fields() -> None:
         fill(cls, 0, {})
     with pytest.raises(KeyError, match="unknown fields \\['dipole_Am2'\\]"):
         fill(cls, 0, {"dipole_Am2": np.zeros(3)})
-    with pytest.raises(ValueError, match="expected 3 components"):
+    with pytest.raises(ValueError, match="'dipole_body_Am2': expected 3 components"):
         fill(cls, 0, {"dipole_body_Am2": np.zeros(4)})
+    with pytest.raises(ValueError, match="'dipole_body_Am2': expected 3 components"):
+        fill(cls, 0, {"dipole_body_Am2": (x for x in range(2))})
 
 
 @pytest.mark.parametrize(

@@ -1,18 +1,36 @@
 """ERFA routines for numba kernels: the C functions compiled into pyerfa's extension module
-(the same code every ``erfa.<name>`` call runs), declared to numba as external symbols of
-that library, so a kernel calls them with no Python in between (~0.1 us a call instead of
-~4 us). The kernels stay cacheable: the symbols are looked up by name when a kernel loads.
+(the same code every ``erfa.<name>`` call runs), declared to numba as external symbols, so a
+kernel calls them with no Python in between (~0.1 us a call instead of ~4 us). The kernels
+stay cacheable: the symbols are looked up by name when a kernel loads, in the table this
+module fills at import from the extension's exports (an ImportError if one is missing: a
+kernel calling an unresolved symbol would crash the process).
 
 Each returns the routine's outputs and its status. A kernel that gets a non-zero status
 leaves the case to the Python path, which raises or warns as ``erfa`` does.
 """
+
+import ctypes
 
 import erfa.ufunc
 import numpy as np
 from llvmlite import binding
 from numba import njit, types
 
-binding.load_library_permanently(erfa.ufunc.__file__)
+_ROUTINES = ("eraTaiutc", "eraUtcut1", "eraJd2cal", "eraCal2jd", "eraGc2gd")
+
+
+def _register(library_path: str) -> None:
+    library = ctypes.CDLL(library_path)
+    for name in _ROUTINES:
+        try:
+            address = ctypes.cast(getattr(library, name), ctypes.c_void_p).value
+        except AttributeError:
+            raise ImportError(f"{library_path} does not export {name}: the compiled ERFA "
+                              "calls need pyerfa's bundled ERFA") from None
+        binding.add_symbol(name, address)
+
+
+_register(erfa.ufunc.__file__)
 
 _F8 = types.float64
 _PF8 = types.CPointer(types.float64)
@@ -60,9 +78,10 @@ def cal2jd(iy, im, iday):
 
 
 @njit(cache=True)
-def gc2gd(n, xyz):
+def gc2gd(n, x_m, y_m, z_m):
     """SOFA iauGc2gd: geocentric (m) -> geodetic on ellipsoid n (1 = WGS84);
-    (elong_rad, phi_rad, height_m, status). ``xyz`` is a contiguous float64 3-vector."""
+    (elong_rad, phi_rad, height_m, status)."""
+    xyz = np.array([x_m, y_m, z_m])
     out = np.empty(3)
     status = _gc2gd(n, xyz.ctypes, out[0:].ctypes, out[1:].ctypes, out[2:].ctypes)
     return out[0], out[1], out[2], status

@@ -149,7 +149,8 @@ def ecef_to_geodetic(r_ecef_m) -> tuple[float, float, float]:
     """
     r = _vector(r_ecef_m)
     if r.shape == (3,):
-        elong, phi, height, status = erfa_kernels.gc2gd(1, r)
+        elong, phi, height, status = erfa_kernels.gc2gd(1, float(r[0]), float(r[1]),
+                                                        float(r[2]))
         if status == 0:
             return phi, elong, height
     elong, phi, height = erfa_call("gc2gd", 1, r)  # raises as erfa does

@@ -85,7 +85,7 @@ def _gmst_after(tai1, tai2, dt_s, dut1_s):
     ok = s1 == 0 and s2 == 0 and s3 == 0 and s4 == 0 and math.isfinite(j1 + j2)
     t0 = ((d0a - JD_J2000) + d0b) / DAYS_PER_JULIAN_CENTURY
     theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
-    theta0 = np.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
+    theta0 = np.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME  # C fmod, as math's
     return (theta0 + W_EARTH_RADPS * (fd * SECONDS_PER_DAY)) % _TWO_PI, ok
 
 

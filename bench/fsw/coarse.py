@@ -561,6 +561,7 @@ def _max_abs(v: np.ndarray) -> float:
 
 
 def _nan_max(values) -> float:
+    """The largest of the floats, or NaN if one is NaN (numpy's max)."""
     return math.nan if any(x != x for x in values) else max(values)
 
 

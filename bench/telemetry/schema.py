@@ -228,8 +228,7 @@ def _vec3_fields(v: Any, name: str) -> dict[str, float]:
     try:
         x, y, z = v.tolist() if hasattr(v, "tolist") else v
     except ValueError:
-        _components(v, 3, name)  # raises, naming the field
-        raise
+        raise ValueError(f"field {name!r}: expected 3 components") from None
     return {"x": float(x), "y": float(y), "z": float(z)}
 
 
@@ -237,8 +236,7 @@ def _quat_fields(v: Any, name: str) -> dict[str, float]:
     try:
         w, x, y, z = v.tolist() if hasattr(v, "tolist") else v
     except ValueError:
-        _components(v, 4, name)  # raises, naming the field
-        raise
+        raise ValueError(f"field {name!r}: expected 4 components [w, x, y, z]") from None
     return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}  # scalar last
 
 
@@ -269,13 +267,6 @@ def quat_wxyz_to_msg(q_wxyz: Sequence[float], msg: Any) -> Any:
 def quat_msg_to_wxyz(msg: Any) -> tuple[float, float, float, float]:
     """``(w, x, y, z)`` from a scalar-last ``{x, y, z, w}`` quaternion message."""
     return (msg.w, msg.x, msg.y, msg.z)
-
-
-def _components(v: Any, n: int, name: str) -> list[float]:
-    comps = v.tolist() if hasattr(v, "tolist") else list(v)
-    if len(comps) != n:
-        raise ValueError(f"field {name!r}: expected {n} components, got {len(comps)}")
-    return [float(c) for c in comps]
 
 
 def fill(msg_class: type, t_unix_ns: int, values: Mapping[str, Any]) -> Any:

@@ -333,4 +333,3 @@ def two_sample_rate(b1, b2, dt_s, bdot_model, use_model):
     if use_model:
         bdot = bdot - bdot_model
     return -_cross(b_mid, bdot) / n2, True
-

@@ -160,7 +160,7 @@ class GpsNavigator:
 
     def _earth(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """The onboard Earth model at t_s: (R_ecef_eci, Earth rate in ECEF), the paper's
-        GMST rotation (`frames.R_ecef_eci_gmst`) or IAU 2006/2000A (`_iau2006`). Kept for
+        GMST rotation (`frames.R_ecef_eci_gmst_after`) or IAU 2006/2000A (`_iau2006`). Kept for
         the last few instants: a cycle asks for the same whole seconds several times (its
         fix, the fine filter's grid before and after the update)."""
         hit = self._earth_cache.get(t_s)
