@@ -343,13 +343,15 @@ class CoarseAdcs:
             if self.prev is None:
                 return
             self._start_filters(m.t_s)
-        if not self._run_filter(self.mekf, m, r, b_model):
-            if not self.rivals:  # diverged: restart from the next two readings
-                self.mekf.state = None
-                self.filter_restarts += 1
-                return
-            self.mekf = self.rivals.pop(0)
-        self.rivals = [f for f in self.rivals if self._run_filter(f, m, r, b_model)]
+        # a diverging filter overflows on its way to NaN: detected in _run_filter, no warning
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not self._run_filter(self.mekf, m, r, b_model):
+                if not self.rivals:  # diverged: restart from the next two readings
+                    self.mekf.state = None
+                    self.filter_restarts += 1
+                    return
+                self.mekf = self.rivals.pop(0)
+            self.rivals = [f for f in self.rivals if self._run_filter(f, m, r, b_model)]
         if self.rivals:
             self._resolve_bank(m.t_s)
 
@@ -388,14 +390,14 @@ class CoarseAdcs:
         self._noise_switched = False
 
     def _run_filter(self, f: MagMekf, m, r, b_model) -> bool:
-        """Propagate `f` to the reading and update it; False if it diverged."""
-        try:  # a diverging filter overflows on its way to NaN: detected below, no warning
-            with np.errstate(over="ignore", invalid="ignore"):
-                self._propagate(m.t_s, r, b_model, f)
-                resets = f.state.n_covariance_resets
-                # the score ranks a bank's filters; with no rivals left it is not needed
-                f.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model,
-                             score=bool(self.rivals))
+        """Propagate `f` to the reading and update it; False if it diverged (the caller
+        silences numpy's overflow warnings)."""
+        try:
+            self._propagate(m.t_s, r, b_model, f)
+            resets = f.state.n_covariance_resets
+            # the score ranks a bank's filters; with no rivals left it is not needed
+            f.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model,
+                         score=bool(self.rivals))
             st = f.state
             if st.n_covariance_resets != resets and not self._noise_switched:
                 self._hold_torque_bias(f)  # the divergence guard's P0 released the held states
