@@ -13,10 +13,11 @@ from scipy.integrate import solve_ivp
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.elements import ClassicalElements, coe_to_rv
 from bench.astro.frames import R3, R_ecef_eci, ecef_to_geodetic
+from bench.astro.quaternion import q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.environment.atmosphere import BANDS_SI
 from bench.scenario.schema import Environment
-from bench.sim.environment_stage import SLOW_PERIOD_S, EnvironmentStage
+from bench.sim.environment_stage import SLOW_PERIOD_S, EnvironmentStage, _body_field_and_height
 
 EPOCH = Epoch.from_iso("2026-03-20T12:00:00Z")
 
@@ -90,6 +91,9 @@ def test_update_equals_its_numpy_definition_bit_for_bit():
             h = ecef_to_geodetic(R @ r)[2]
             assert s.disturbances.rho_kgpm3 == stage.disturbance.atmosphere.density_scale * \
                 _density_ref(h)
+            q = np.array([0.5, 0.5, -0.5, 0.5])
+            b_body, h_k, ok = _body_field_and_height(q, b, R @ r)
+            assert ok and h_k == h and np.array_equal(b_body, q_rotate(q_conj(q), b))
 
 
 def _density_ref(h):

@@ -18,10 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bench.astro import compiled
+from bench.astro import compiled, erfa_kernels
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.frames import R_ecef_eci, ecef_to_geodetic, pole_eci
-from bench.astro.quaternion import q_conj, q_rotate
 from bench.astro.time import Epoch
 from bench.environment.atmosphere import ExponentialAtmosphereConfig
 from bench.environment.disturbances import (
@@ -106,8 +105,9 @@ class EnvironmentStage:
             *self._field_args, 3.0)
         dist = None
         if self.any_disturbance:
-            _, _, h = ecef_to_geodetic(r_ecef)
-            b_body = q_rotate(q_conj(np.asarray(q_eci_body, float)), b)
+            b_body, h, ok = _body_field_and_height(np.asarray(q_eci_body, float), b, r_ecef)
+            if not ok:
+                _, _, h = ecef_to_geodetic(r_ecef)  # raises, as ERFA does
             dist = disturbance_torques(self.disturbance, r, v_eci_mps, q_eci_body, sun, b_body,
                                        h, self.pole_eci)
         sunlit = dist.sunlit_fraction if dist is not None else sunlit_fraction(
@@ -126,6 +126,15 @@ class EnvironmentStage:
 def _turned(angle_rad, R):
     """``R3(angle) R``: a rotation turned about the pole, compiled."""
     return compiled.R3(angle_rad) @ R
+
+
+@njit(cache=True)
+def _body_field_and_height(q_eci_body, b_eci_T, r_ecef_m):
+    """The field in body axes, ``q* ⊗ b ⊗ q`` (`quaternion.q_rotate`), and the height above
+    WGS-84 (`frames.ecef_to_geodetic`, ERFA's gc2gd), compiled; ok False for ERFA's error."""
+    b_body = compiled.q_rotate(compiled.q_conj(q_eci_body), b_eci_T)
+    _, _, h, status = erfa_kernels.gc2gd(1, r_ecef_m[0], r_ecef_m[1], r_ecef_m[2])
+    return b_body, h, status == 0
 
 
 @njit(cache=True)
