@@ -259,6 +259,32 @@ def test_filter_bank_prunes_unlikely_filters_and_resolves_when_the_rest_agree():
     assert a.rivals == [] and a._note.endswith("window over")
 
 
+def test_a_diverged_filter_hands_the_reading_to_the_next_hypothesis():
+    """When the bank's estimate diverges, the next hypothesis becomes the estimate and takes
+    the same reading (it used to skip it, left behind at its last time); with none left the
+    filter restarts."""
+    from bench.fsw.coarse import CoarseAdcs, Config, _Clean
+    from bench.fsw.interface import FswContext
+    from bench.fsw.messages import MagnetometerReading
+
+    a = CoarseAdcs(Config(initial_mode="COARSE_POINT", lost_in_space_hypotheses=4),
+                   FswContext("2026-03-20T12:00:00Z", 1.0, np.diag([3.78, 3.80, 1.21])))
+    a.nav.update(0.0, np.array([6.9e6, 0.0, 0.0]), np.array([0.0, 7.6e3, 0.0]))
+    a.prev = _Clean(-1.0, np.array([2e-5, 0.0, 1e-5]))
+    a.last = _Clean(0.0, np.array([2e-5, 1e-8, 1e-5]))
+    a._start_filters(0.0)
+    bank = [a.mekf] + a.rivals
+    bank[0].state.P[:] = np.nan  # diverged
+    a._filter(MagnetometerReading(1.0, np.array([2e-5, 2e-8, 1e-5]), True))
+    live = [a.mekf] + a.rivals  # the bank re-ranked after the reading
+    assert bank[0] not in live and all(f.state.t_s == 1.0 for f in live)
+    assert a.mekf.state.nis == a.mekf.state.nis  # updated: a NIS, not the initial NaN
+    for f in [a.mekf] + a.rivals:
+        f.state.P[:] = np.nan
+    a._filter(MagnetometerReading(2.0, np.array([2e-5, 3e-8, 1e-5]), True))
+    assert a.mekf.state is None and a.filter_restarts == 1
+
+
 def test_periodic_lqr_hold_is_entered_and_left_with_hysteresis():
     """CoarseAdcs with `hold_law = "periodic_lqr"`: the PD law acquires; once every estimated
     error is below `hold_enter_deg` (and the relative rate small) the dipole is the periodic
