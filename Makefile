@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test venv clean
+.PHONY: demo test venv clean clean-cache
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,3 +22,7 @@ test: $(STAMP)
 
 clean:
 	rm -rf $(VENV) logs/*/
+
+# numba's cache notices only a kernel's own file: clear it after editing a compiled helper
+clean-cache:
+	find bench -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
