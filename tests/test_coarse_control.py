@@ -391,9 +391,10 @@ def test_bdot_dipole_is_the_numpy_expression_bit_for_bit():
 
 
 def test_coarse_norm_helpers_are_numpys():
-    """`coarse._norm`, `_max_attitude_variance` and `_max_abs` give numpy's values (NaN
+    """`coarse._norm`, `_max_attitude_variance` and `vector.max_abs` give numpy's values (NaN
     propagating)."""
-    from bench.fsw.coarse import _max_abs, _max_attitude_variance, _norm
+    from bench.astro.vector import max_abs as _max_abs
+    from bench.fsw.coarse import _max_attitude_variance, _norm
     rng = np.random.default_rng(18)
     for _ in range(1000):
         v = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3)

@@ -49,9 +49,16 @@ def gmst_paper_rad(epoch: Epoch) -> float:
 def _theta0_rad(iy: int, im: int, iday: int) -> float:
     """Eq. 42: GMST at 0h UT1 of the date (rad), once per date."""
     d0a, d0b = erfa_call("cal2jd", iy, im, iday)  # 0h UT1 of the date, as (2400000.5, MJD)
-    t0 = ((float(d0a) - JD_J2000) + float(d0b)) / DAYS_PER_JULIAN_CENTURY
+    return _theta0_at(float(d0a), float(d0b))
+
+
+@njit(cache=True)
+def _theta0_at(d0a, d0b):
+    """Eq. 42 at the 0h UT1 Julian date (d0a, d0b), rad (compiled: the Python path and the
+    compiled `_gmst_after` share it)."""
+    t0 = ((d0a - JD_J2000) + d0b) / DAYS_PER_JULIAN_CENTURY
     theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
-    return math.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME
+    return np.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME  # C fmod, as math's
 
 
 def gmst_paper_after_rad(epoch: Epoch, dt_s: float) -> float:
@@ -83,10 +90,7 @@ def _gmst_after(tai1, tai2, dt_s, dut1_s):
     iy, im, iday, fd, s3 = erfa_kernels.jd2cal(b1, b2)
     d0a, d0b, s4 = erfa_kernels.cal2jd(iy, im, iday)
     ok = s1 == 0 and s2 == 0 and s3 == 0 and s4 == 0 and math.isfinite(j1 + j2)
-    t0 = ((d0a - JD_J2000) + d0b) / DAYS_PER_JULIAN_CENTURY
-    theta0_s = 24110.54841 + t0 * (8640184.812866 + t0 * (0.093104 - 6.2e-6 * t0))
-    theta0 = np.fmod(theta0_s, SECONDS_PER_DAY) * _RAD_PER_SECOND_OF_TIME  # C fmod, as math's
-    return (theta0 + W_EARTH_RADPS * (fd * SECONDS_PER_DAY)) % _TWO_PI, ok
+    return (_theta0_at(d0a, d0b) + W_EARTH_RADPS * (fd * SECONDS_PER_DAY)) % _TWO_PI, ok
 
 
 def gmst82_rad(epoch: Epoch) -> float:

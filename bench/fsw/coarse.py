@@ -46,7 +46,7 @@ from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh
 from bench.astro.quaternion import error_angles_321
 from bench.astro.time import Epoch
-from bench.astro.vector import cross3
+from bench.astro.vector import cross3, max_abs, nan_max
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
@@ -472,7 +472,7 @@ class CoarseAdcs:
         c = self.c
         if c.hold_law != "periodic_lqr":
             return
-        err = _max_abs(error_angles_321(q_ref, q_est))
+        err = max_abs(error_angles_321(q_ref, q_est))
         if self.holding:
             self.holding = err < c.hold_exit_deg * DEG
             if not self.holding:
@@ -554,17 +554,7 @@ def _norm(v: np.ndarray) -> float:
 
 def _max_attitude_variance(P: np.ndarray) -> float:
     """``np.max(np.diag(P)[:3])`` (NaN if one is NaN), without numpy's overhead."""
-    return _nan_max((float(P[0, 0]), float(P[1, 1]), float(P[2, 2])))
-
-
-def _max_abs(v: np.ndarray) -> float:
-    """``np.max(np.abs(v))`` (NaN if one is NaN), without numpy's overhead."""
-    return _nan_max([abs(x) for x in v.tolist()])
-
-
-def _nan_max(values) -> float:
-    """The largest of the floats, or NaN if one is NaN (numpy's max)."""
-    return math.nan if any(x != x for x in values) else max(values)
+    return nan_max((float(P[0, 0]), float(P[1, 1]), float(P[2, 2])))
 
 
 @njit(cache=True)

@@ -6,7 +6,7 @@ and its fields; :func:`build_messages` compiles every channel into one protobuf 
 step. Every message starts with ``google.protobuf.Timestamp timestamp`` (the simulated instant,
 UTC), then the declared fields in order. Vectors use the shared ``bench.Vector3 {x, y, z}``,
 quaternions ``bench.Quaternion {x, y, z, w}`` (scalar last, field order as Foxglove's). The
-bench itself keeps quaternions scalar-first ``[w, x, y, z]`` (DESIGN §4); :func:`quat_wxyz_to_msg`
+bench itself keeps quaternions scalar-first ``[w, x, y, z]`` (DESIGN §4); :func:`quat_wxyz_fields`
 and :func:`quat_msg_to_wxyz` are the only places that reorder them.
 
 Units are SI and named in the field (``r_eci_m``, ``w_body_radps``); :func:`describe_markdown`
@@ -44,6 +44,7 @@ __all__ = [
     "file_descriptor_proto",
     "fill",
     "quat_msg_to_wxyz",
+    "quat_wxyz_fields",
     "quat_wxyz_to_msg",
 ]
 
@@ -234,10 +235,9 @@ def _vec3_fields(v: Any, name: str) -> dict[str, float]:
 
 def _quat_fields(v: Any, name: str) -> dict[str, float]:
     try:
-        w, x, y, z = v.tolist() if hasattr(v, "tolist") else v
+        return quat_wxyz_fields(v)
     except ValueError:
         raise ValueError(f"field {name!r}: expected 4 components [w, x, y, z]") from None
-    return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}  # scalar last
 
 
 _CONVERTERS: dict[Kind, Callable[[Any, str], Any]] = {
@@ -250,17 +250,23 @@ _CONVERTERS: dict[Kind, Callable[[Any, str], Any]] = {
 }
 
 
-def quat_wxyz_to_msg(q_wxyz: Sequence[float], msg: Any) -> Any:
-    """Set a scalar-last ``{x, y, z, w}`` quaternion message from scalar-first ``[w, x, y, z]``.
+def quat_wxyz_fields(q_wxyz: Sequence[float]) -> dict[str, float]:
+    """The scalar-last ``{x, y, z, w}`` fields of a scalar-first ``[w, x, y, z]`` quaternion:
+    the one place where the bench's convention meets the wire format (ValueError unless
+    there are four components)."""
+    w, x, y, z = q_wxyz.tolist() if hasattr(q_wxyz, "tolist") else q_wxyz
+    return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
 
-    The one place where the bench's scalar-first convention meets the scalar-last wire format;
-    works for ``bench.Quaternion`` and ``foxglove.Quaternion`` alike.
+
+def quat_wxyz_to_msg(q_wxyz: Sequence[float], msg: Any) -> Any:
+    """Set a scalar-last ``{x, y, z, w}`` quaternion message from scalar-first ``[w, x, y, z]``
+    (`quat_wxyz_fields`); works for ``bench.Quaternion`` and ``foxglove.Quaternion`` alike.
     """
-    w, x, y, z = (float(c) for c in q_wxyz)
-    msg.x = x
-    msg.y = y
-    msg.z = z
-    msg.w = w
+    f = quat_wxyz_fields(q_wxyz)
+    msg.x = f["x"]
+    msg.y = f["y"]
+    msg.z = f["z"]
+    msg.w = f["w"]
     return msg
 
 

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from bench.astro.vector import floats
+from bench.astro.vector import max_abs
 
 
 def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm2: float
@@ -30,8 +30,7 @@ def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm
 
 def saturate_per_axis(m_Am2: np.ndarray, m_max_Am2: float) -> np.ndarray:
     """Scale the vector so no axis exceeds m_max (direction kept)."""
-    mags = [abs(x) for x in floats(m_Am2)]  # np.max(np.abs(m)), without numpy's overhead:
-    peak = math.nan if any(v != v for v in mags) else max(mags)  # a NaN axis gives NaN
+    peak = max_abs(m_Am2)  # a NaN axis gives NaN: nothing scaled
     return m_Am2 * (m_max_Am2 / peak) if peak > m_max_Am2 else m_Am2
 
 
