@@ -8,6 +8,7 @@ this test's reference).
 import numpy as np
 import pytest
 
+from bench.astro import numpy_lapack
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
 from bench.astro.frames import ecef_to_eci, ecef_to_eci_gmst, eci_to_ecef, eci_to_ecef_gmst
 from bench.astro.time import Epoch
@@ -77,10 +78,16 @@ def test_propagation_equals_the_numpy_implementation(seed):
         assert none is None and np.array_equal(r2, r1) and np.array_equal(v2, v1)
 
 
-def test_fix_update_equals_the_numpy_expressions_bit_for_bit():
-    """The compiled update (`_fuse`) against the textbook EKF update in numpy, over a run of
-    60 fixes at 1 s with noisy fixes: every state and covariance equal bit for bit (the
-    products are the same BLAS calls; the inverse is numpy's in both)."""
+@pytest.mark.parametrize("numpy_lapack_in_kernel", [True, False])
+def test_fix_update_equals_the_numpy_expressions_bit_for_bit(numpy_lapack_in_kernel,
+                                                             monkeypatch):
+    """The compiled update (`_predict_and_fuse`, or its fallback `_predict`, numpy's inverse,
+    `_fuse`) against the textbook EKF update in numpy, over a run of 60 fixes at 1 s with
+    noisy fixes: every state and covariance equal bit for bit (the products are the same BLAS
+    calls; the inverse is numpy's dgesv in both)."""
+    if numpy_lapack_in_kernel and not numpy_lapack.AVAILABLE:
+        pytest.skip("numpy without its bundled OpenBLAS")
+    monkeypatch.setattr(numpy_lapack, "AVAILABLE", numpy_lapack_in_kernel)
     epoch = Epoch.from_iso("2026-03-20T12:00:00Z")
     config = GpsNavConfig()
     nav = GpsNavigator(config, epoch)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bench.astro import compiled
+from bench.astro import compiled, numpy_lapack
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_ERA_RADPS
 from bench.astro.frames import (
     R3,
@@ -139,6 +139,18 @@ def _fuse(r, v, P, S_inv, z_r, z_v, R):
     return x, I_K @ P @ I_K.T + K @ R @ K.T
 
 
+@njit(cache=True)
+def _predict_and_fuse(R_earth, w_earth, r_ecef, v_ecef, r, v, P, R, dt_s, max_step_s,
+                      accel_noise_mps2):
+    """`_predict`, numpy's inverse of S (`numpy_lapack.inv`) and `_fuse` in one compiled call:
+    (x, P, info), info > 0 for a singular S. Only when `numpy_lapack.AVAILABLE`."""
+    z_r, z_v, r, v, P, S = _predict(R_earth, w_earth, r_ecef, v_ecef, r, v, P, R, dt_s,
+                                    max_step_s, accel_noise_mps2)
+    S_inv, info = numpy_lapack.inv(S)
+    x, P = _fuse(r, v, P, S_inv, z_r, z_v, R)
+    return x, P, info
+
+
 class GpsNavigator:
     """Filtered onboard orbit: `update(fix)` on each GPS fix, `state_at(t)` anywhere."""
 
@@ -196,10 +208,16 @@ class GpsNavigator:
             self.t_s, self.r_eci_m, self.v_eci_mps, self.P = t_s, z_r, z_v, R.copy()
             self._cache = {}
             return
-        z_r, z_v, r, v, P, S = _predict(*self._earth(t_s), r_ecef, v_ecef, self.r_eci_m,
-                                        self.v_eci_mps, self.P, R, float(t_s - self.t_s),
-                                        c.max_step_s, c.accel_noise_mps2)
-        x, self.P = _fuse(r, v, P, np.linalg.inv(S), z_r, z_v, R)
+        args = (*self._earth(t_s), r_ecef, v_ecef, self.r_eci_m, self.v_eci_mps, self.P, R,
+                float(t_s - self.t_s), c.max_step_s, c.accel_noise_mps2)
+        if numpy_lapack.AVAILABLE:
+            x, P, info = _predict_and_fuse(*args)
+            if info > 0:
+                raise np.linalg.LinAlgError("Singular matrix")
+        else:  # numpy without its bundled OpenBLAS: the same steps, numpy's inverse between
+            z_r, z_v, r, v, P, S = _predict(*args)
+            x, P = _fuse(r, v, P, np.linalg.inv(S), z_r, z_v, R)
+        self.P = P
         self.t_s, self.r_eci_m, self.v_eci_mps = t_s, x[:3], x[3:]
         self._cache = {}
 
