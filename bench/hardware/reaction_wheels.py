@@ -187,7 +187,7 @@ class ReactionWheels:
     def command(self, tau_cmd_Nm: np.ndarray) -> None:
         """The flight software's torque command per wheel (on the rotor), held (ZOH)."""
         self._cmd = vec(tau_cmd_Nm, self.n, "wheel torque command")
-        self._commanded = bool(self._cmd.any())
+        self._commanded = any(self._cmd.tolist())  # ndarray.any(): ~5 us in the loop
 
     def _speeds(self, speed_radps) -> np.ndarray:
         w = np.asarray(speed_radps, dtype=float)

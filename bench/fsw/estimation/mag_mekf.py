@@ -57,6 +57,7 @@ arguments for the bench's tests and logs).
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -177,26 +178,26 @@ class MagMekfConfig:
             raise ValueError("MagMekfConfig: mag_bias_sigma_T > 0 needs normalize_field = False "
                              "(the bias is estimated in tesla)")
 
-    @property
+    @cached_property  # the config is frozen: computed once (read every cycle)
     def n_state(self) -> int:
         """6 ([δθ, δω]), plus 3 with the torque bias, 3 with the dipole error, 3 with the
         magnetometer bias."""
         return (6 + 3 * (self.torque_bias_sigma_Nm > 0.0) + 3 * (self.dipole_error_sigma_Am2 > 0.0)
                 + 3 * (self.mag_bias_sigma_T > 0.0))
 
-    @property
+    @cached_property
     def torque_slice(self) -> slice | None:
         """Where the torque-bias states sit in the error state (None: not estimated)."""
         return slice(6, 9) if self.torque_bias_sigma_Nm > 0.0 else None
 
-    @property
+    @cached_property
     def dipole_slice(self) -> slice | None:
         """Where the dipole-error states sit in the error state (None: not estimated)."""
         if not self.dipole_error_sigma_Am2 > 0.0:
             return None
         return slice(9, 12) if self.torque_bias_sigma_Nm > 0.0 else slice(6, 9)
 
-    @property
+    @cached_property
     def mag_bias_slice(self) -> slice | None:
         """Where the magnetometer-bias states sit (last; None: not estimated)."""
         if not self.mag_bias_sigma_T > 0.0:

@@ -71,18 +71,25 @@ def _rk4(r, v, dt):
 
 
 @njit(cache=True)
-def _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2, with_covariance):
-    """RK4 of the state in n = ceil(|dt|/max_step) equal steps; with the covariance, at each
-    step ``P ← Φ P Φᵀ + Q``, ``Φ = I + F h + F² h²/2`` with F = [[0, I], [G, 0]] at the
-    step's start, G = μ/r³ (3 r̂ r̂ᵀ − I), and Q the white-acceleration noise
+def _propagate_state(r, v, dt_s, max_step_s):
+    """RK4 of the state alone in n = ceil(|dt|/max_step) equal steps (its own kernel: without
+    the covariance's products it loads in a fraction of `_propagate`'s time)."""
+    n = max(1, int(np.ceil(abs(dt_s) / max_step_s)))
+    h = dt_s / n
+    for _ in range(n):
+        r, v = _rk4(r, v, h)
+    return r, v
+
+
+@njit(cache=True)
+def _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2):
+    """RK4 of the state as `_propagate_state` and, at each step, ``P ← Φ P Φᵀ + Q``,
+    ``Φ = I + F h + F² h²/2`` with F = [[0, I], [G, 0]] at the step's start,
+    G = μ/r³ (3 r̂ r̂ᵀ − I), and Q the white-acceleration noise
     q [[|h|³/3 I, h²/2 I], [h²/2 I, |h| I]]."""
     n = max(1, int(np.ceil(abs(dt_s) / max_step_s)))
     h = dt_s / n
     q = accel_noise_mps2**2
-    if not with_covariance:
-        for _ in range(n):
-            r, v = _rk4(r, v, h)
-        return r, v, P
     I3 = np.eye(3)
     a = abs(h)
     Q = np.zeros((6, 6))
@@ -104,16 +111,12 @@ def _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2, with_covariance):
 
 def propagate_state(r, v, P, dt_s, config: GpsNavConfig):
     """Propagate state and covariance by dt_s (either sign) in steps of <= max_step_s; with
-    P None the state only (compiled: `_propagate`)."""
+    P None the state only (compiled: `_propagate`, `_propagate_state`)."""
     r, v = np.asarray(r, dtype=float), np.asarray(v, dtype=float)
     if P is None:
-        return (*_propagate(r, v, _NO_COVARIANCE, float(dt_s), config.max_step_s,
-                            config.accel_noise_mps2, False)[:2], None)
+        return (*_propagate_state(r, v, float(dt_s), config.max_step_s), None)
     return _propagate(r, v, np.asarray(P, dtype=float), float(dt_s), config.max_step_s,
-                      config.accel_noise_mps2, True)
-
-
-_NO_COVARIANCE = np.zeros((6, 6))  # stands for P = None in the compiled propagation
+                      config.accel_noise_mps2)
 
 
 @njit(cache=True)
@@ -121,7 +124,7 @@ def _predict(R_earth, w_earth, r_ecef, v_ecef, r, v, P, R, dt_s, max_step_s, acc
     """The fix in ECI (`from_rotating` with the onboard Earth model), the state and P
     propagated to it (`propagate_state`) and S = P + R, in one compiled call."""
     z_r, z_v = compiled.from_rotating(R_earth, w_earth, r_ecef, v_ecef)
-    r, v, P = _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2, True)
+    r, v, P = _propagate(r, v, P, dt_s, max_step_s, accel_noise_mps2)
     return z_r, z_v, r, v, P, P + R
 
 
