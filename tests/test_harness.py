@@ -126,6 +126,25 @@ def test_interrupted_run_is_aborted_with_a_readable_log(tmp_path: Path):
     assert tm.complete and len(tm["/truth/state"]["t_unix_ns"]) == 11
 
 
+def test_a_diverged_state_aborts_the_run(tmp_path: Path, monkeypatch):
+    """A plant state gone NaN mid-run (here: poisoned at t = 100 s, in qvel and in qpos)
+    aborts the run at the next stop of the steps, before a sensor or a record reads it:
+    MuJoCo's automatic reset, which would restart the state from the initial conditions and
+    carry on, is disabled in the model."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the cwd
+    for field in ("qvel", "qpos"):
+        sim = Simulation(load_scenario(GG, duration_s=600), str(GG))
+
+        def poison(sim_s, total_s, sim=sim, field=field):
+            if 100.0 <= sim_s < 101.0:
+                getattr(sim.plant.data, field)[-1] = np.nan
+
+        result = sim.run(poison)
+        assert result.status == "aborted"
+        assert result.abort_reason.startswith("non-finite state at t = 10"), result.abort_reason
+        assert sim.plant.data.time > 100.0  # not restarted from t = 0
+
+
 def test_check_writes_summary_junit_and_rvm(tmp_path: Path):
     code = main(["check", str(GG), "--out", str(tmp_path), "--duration", "300", "--quiet"])
     assert code == 0

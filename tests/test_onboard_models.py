@@ -88,3 +88,21 @@ def test_onboard_field_equals_its_numpy_definition_bit_for_bit(frame):
         got = f.b_eci_T(t, r)
         R = f.R_ecef_eci(t)
         assert np.array_equal(got, R.T @ f.year.b_ecef_T(R @ r))
+
+
+@pytest.mark.parametrize("frame", ["gmst", "iau2006"])
+def test_onboard_field_repeated_question_gets_the_uncached_answer(frame):
+    """The kept last answer (asked again at the same instant and position) equals what the
+    field computes when it is not kept: at a full Earth-model evaluation (a fresh field,
+    anchored at t by another position first, gives the rotation-about-the-pole path) and in
+    between; each answer is the caller's own array."""
+    rng = np.random.default_rng(5)
+    f = OnboardField(OnboardFieldConfig(frame=frame), EPOCH)
+    for t in (0.0, 0.5, 30.0, 61.0, 61.0, 125.0):
+        r = rng.normal(size=3) * 7e6
+        first = f.b_eci_T(t, r)
+        first[:] = 0.0  # the caller's copy: changing it leaves the kept answer alone
+        again = f.b_eci_T(t, r.copy())
+        fresh = OnboardField(OnboardFieldConfig(frame=frame), EPOCH)
+        fresh.b_eci_T(f._anchor[0], rng.normal(size=3) * 7e6)  # the same anchor, not kept
+        assert np.array_equal(again, fresh.b_eci_T(t, r))

@@ -34,6 +34,7 @@ class OnboardField:
         self.year = model.at_year(epoch.decimal_year, allow_extrapolation=True)
         self._field_args = self.year.kernel_args()
         self._anchor: tuple[float, np.ndarray] | None = None
+        self._last: tuple[tuple[float, bytes], np.ndarray] | None = None  # b_eci_T
 
     def _anchor_due(self, t_s: float) -> bool:
         return self._anchor is None or abs(t_s - self._anchor[0]) > 60.0
@@ -51,14 +52,22 @@ class OnboardField:
         return R3(w * (t_s - self._anchor[0])) @ self._anchor[1]
 
     def b_eci_T(self, t_s: float, r_eci_m: np.ndarray) -> np.ndarray:
-        """Model field at onboard ECI position r (onboard frame), T."""
+        """Model field at onboard ECI position r (onboard frame), T. The last answer is kept:
+        a cycle asks for the same instant and position up to three times (the reading's
+        update, the propagation to the cycle, the control law)."""
         r = np.asarray(r_eci_m, dtype=float)
+        key = (t_s, r.tobytes())
+        if self._last is not None and self._last[0] == key:
+            return self._last[1].copy()
         if self._anchor_due(t_s):
             R = self.R_ecef_eci(t_s)
-            return R.T @ self.year.b_ecef_T(R @ r)
-        w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
-        return _turned_field(w * (t_s - self._anchor[0]), self._anchor[1], r,
-                             *self._field_args)
+            b = R.T @ self.year.b_ecef_T(R @ r)
+        else:
+            w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
+            b = _turned_field(w * (t_s - self._anchor[0]), self._anchor[1], r,
+                              *self._field_args)
+        self._last = (key, b)
+        return b.copy()
 
 
 @njit(cache=True)

@@ -283,6 +283,11 @@ class Simulation:
         starts[[m - k0 for m in instants]] = True
         tape = self._actuation.advance(k0, k1, starts, self._rod_off_step, self.env_stage)
         step_s = self.s.time.physics_step_s
+        d = self.plant.data
+        if not all(map(math.isfinite, d.qpos.tolist() + d.qvel.tolist())):
+            # NaN stays NaN (the model disables MuJoCo's automatic reset): stop before any
+            # sensor, environment or record reads the state
+            raise Abort(f"non-finite state at t = {k1 * step_s:g} s")
         for m in instants:
             t_s = m * step_s
             self._sample_sensors(m, t_s, self._truth_after_step(t_s, tape[m - k0 - 1]))
@@ -291,8 +296,6 @@ class Simulation:
     def _sample(self, t_s: float) -> dict:
         p = self.plant
         p.forward()
-        if not (np.all(np.isfinite(p.data.qpos)) and np.all(np.isfinite(p.data.qvel))):
-            raise Abort(f"non-finite state at t = {t_s:g} s")
         truth = self._truth(t_s)
         q, r, v = truth.q_eci_body, truth.r_eci_m, truth.v_eci_mps
         R_eci_body = q_to_R(q)

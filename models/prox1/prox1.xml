@@ -5,9 +5,10 @@
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
 
   <!-- Space: no gravity (central gravity, J2 and gravity gradient are applied by the bench's
-       passive-force callback), no contacts, RK4 (MuJoCo's default is Euler). -->
+       passive-force callback), no contacts, RK4 (MuJoCo's default is Euler). No automatic
+       reset: a state gone non-finite stays so and the loop aborts the run. -->
   <option timestep="0.1" integrator="RK4" gravity="0 0 0">
-    <flag contact="disable" constraint="disable"/>
+    <flag contact="disable" constraint="disable" autoreset="disable"/>
   </option>
 
   <default>
