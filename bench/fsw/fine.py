@@ -307,7 +307,7 @@ class FineAdcs:
                 self._env_grid.clear()
             t = k * self.T
             r, v = self.nav.state_at(t)
-            r_ecef, _ = self.nav.to_ecef(t, r, v)
+            r_ecef, _ = self.nav.ecef_state_at(t)
             H = self.c.aero_scale_height_km * 1e3
             scale = dynamic_pressure_ratio(r_ecef, r, v, H) if H > 0 else 1.0
             hit = self._env_grid[k] = (r, self.field.b_eci_T(t, r), scale)

@@ -496,19 +496,15 @@ class MagMekf:
         if dt <= 1e-9:
             return s
         c = self.config
-        tau = np.zeros(3) if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
-        h = np.zeros(3) if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
+        tau = _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
+        h = _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
         ts_, ds_ = c.torque_slice, c.dipole_slice
-        m_res = self._m_res
-        if ds_ is not None:
-            m_res = (np.zeros(3) if m_res is None else m_res) + s.dipole_error_Am2
-        if ts_ is not None:
-            tau = tau + torque_bias_scale * s.torque_bias_Nm
+        with_dipole = self._m_res is not None or ds_ is not None
         s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(
             s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
-            self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(m_res),
-            r_eci_m is not None, b_eci_T is not None,
-            b_eci_T is not None and m_res is not None,
+            self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(self._m_res),
+            s.torque_bias_Nm, s.dipole_error_Am2, r_eci_m is not None, b_eci_T is not None,
+            b_eci_T is not None and with_dipole,
             -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
             float(torque_bias_scale))
         s.t_s = float(t_s)

@@ -155,13 +155,19 @@ def discretize(F, Qc, dt_s):
 
 @njit(cache=True)
 def propagate(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m, b_eci_T,
-              m_res_body_Am2, use_gravity, use_field, use_dipole, torque_col, dipole_col,
-              torque_bias_scale):
-    """The MEKF's prediction over dt_s (`mag_mekf.MagMekf.propagate`): on each of
-    ``ceil(dt/max_substep)`` equal sub-steps, RK4 of the estimate (`rk4_step`), F at the
-    sub-step's mean rate with the position and field rotated by the sub-step's initial
+              m_res_body_Am2, torque_bias, dipole_error, use_gravity, use_field, use_dipole,
+              torque_col, dipole_col, torque_bias_scale):
+    """The MEKF's prediction over dt_s (`mag_mekf.MagMekf.propagate`): the known torque plus
+    the torque bias times its scale (torque-bias states at ``torque_col``), the calibrated
+    residual dipole plus its estimated error (dipole-error states at ``dipole_col``), then on
+    each of ``ceil(dt/max_substep)`` equal sub-steps, RK4 of the estimate (`rk4_step`), F at
+    the sub-step's mean rate with the position and field rotated by the sub-step's initial
     attitude (`error_dynamics`), Φ and Qd by Van Loan (`discretize`), ``P ← Φ P Φᵀ + Qd``.
-    ``tau`` already holds the torque bias times its scale. Returns (q, w, P symmetrised)."""
+    Returns (q, w, P symmetrised)."""
+    if torque_col >= 0:
+        tau = tau + torque_bias_scale * torque_bias
+    if dipole_col >= 0:
+        m_res_body_Am2 = m_res_body_Am2 + dipole_error
     n = max(1, math.ceil(dt_s / max_substep_s - 1e-9))
     step = dt_s / n
     nx = P.shape[0]
