@@ -41,6 +41,10 @@ TF_TOPIC = "/tf"
 EVENTS_TOPIC = "/events"
 METADATA_NAME = "bench"
 DEFAULT_CHUNK_SIZE = 1024 * 1024
+# Messages are serialized at once and handed to the MCAP writer this many at a time: its
+# Python then runs for a batch in a row, not between every sensor reading (~2 % of a
+# coarse pointing run's time, docs/performance.md); the file's bytes are the same.
+QUEUE_MESSAGES = 64
 
 _EVENT_LEVELS = {name: Log.Level.Value(name) for name in ("DEBUG", "INFO", "WARNING", "ERROR")}
 _MEDIA_TYPES = {
@@ -105,6 +109,7 @@ class McapLog:
         self._file = open(self.path, "wb")  # closed by close()
         self._sink = _Sink(self._file)
         self._closed = False
+        self._pending: list[tuple[int, int, bytes, int]] = []
         try:
             self._writer = _McapWriter(self._sink, chunk_size=chunk_size, compression=compression)
             self._writer.start(
@@ -162,13 +167,16 @@ class McapLog:
             raise ValueError(f"{topic}: time {t} ns is before 1970; MCAP times are unsigned")
         seq = self._sequence[topic]
         self._sequence[topic] = seq + 1
-        self._writer.add_message(
-            channel_id=self._channel_ids[topic],
-            log_time=t,
-            data=msg.SerializeToString(),
-            publish_time=t,
-            sequence=seq,
-        )
+        self._pending.append((self._channel_ids[topic], t, msg.SerializeToString(), seq))
+        if len(self._pending) >= QUEUE_MESSAGES:
+            self._drain()
+
+    def _drain(self) -> None:
+        """Hand the queued messages to the MCAP writer, in order."""
+        add = self._writer.add_message
+        for channel_id, t, data, seq in self._pending:
+            add(channel_id=channel_id, log_time=t, data=data, publish_time=t, sequence=seq)
+        self._pending.clear()
         # The MCAP writer writes to the file only when a chunk is full; push that chunk to the
         # OS at once, so a process that dies leaves every finished chunk on disk.
         if self._sink.wrote:
@@ -216,6 +224,7 @@ class McapLog:
     def flush(self) -> None:
         """Finish the chunk being filled and push everything written so far to the OS."""
         if not self._closed:
+            self._drain()
             self._writer.flush()
             self._file.flush()
             self._sink.wrote = False
@@ -226,6 +235,7 @@ class McapLog:
             return
         self._closed = True
         try:
+            self._drain()
             self._writer.finish()
         finally:
             self._file.close()
