@@ -323,6 +323,24 @@ def test_writer_rejects_bad_input(tmp_path: Path) -> None:
         McapLog(tmp_path / "y.mcap", CHANNELS[:1], {"seed": 7})  # type: ignore[dict-item]
 
 
+def test_write_checks_and_takes_the_values_at_once(tmp_path: Path) -> None:
+    """Messages reach the MCAP writer in batches (`QUEUE_MESSAGES`), but `write` checks its
+    values when called and keeps them as they were then: an array changed afterwards does
+    not change the logged message."""
+    ch = CHANNELS[0]
+    values = {f.name: (np.array([1.0, 0.0, 0.0, 0.0]) if f.kind is Kind.QUAT else np.ones(3))
+              for f in ch.fields}
+    path = tmp_path / "q.mcap"
+    with McapLog(path, CHANNELS[:1], {}) as log:
+        with pytest.raises(ValueError, match="'r_eci_m': expected 3 components"):
+            log.write(ch.topic, T0_UNIX_NS, values | {"r_eci_m": np.ones(4)})
+        for k in range(3):
+            log.write(ch.topic, T0_UNIX_NS + k * STEP_NS, values)
+            values["r_eci_m"][:] = k + 2.0  # the caller reuses its array
+    r = read_mcap(path).columns(ch.topic, "r_eci_m")
+    np.testing.assert_array_equal(r[:, 0], [1.0, 2.0, 3.0])
+
+
 def test_describe_markdown_lists_every_field() -> None:
     text = describe_markdown(CHANNELS)
     assert text.count("| field | type | frame | unit | doc |") == len(CHANNELS)

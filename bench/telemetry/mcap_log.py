@@ -33,7 +33,7 @@ from mcap.writer import Writer as _McapWriter
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from bench import __version__
-from bench.telemetry.schema import Channel, build_messages, fill, quat_wxyz_to_msg
+from bench.telemetry.schema import Channel, build, build_messages, fields, quat_wxyz_to_msg
 
 __all__ = ["EVENTS_TOPIC", "METADATA_NAME", "TF_TOPIC", "McapLog", "media_type_for"]
 
@@ -41,9 +41,10 @@ TF_TOPIC = "/tf"
 EVENTS_TOPIC = "/events"
 METADATA_NAME = "bench"
 DEFAULT_CHUNK_SIZE = 1024 * 1024
-# Messages are serialized at once and handed to the MCAP writer this many at a time: its
-# Python then runs for a batch in a row, not between every sensor reading (~2 % of a
-# coarse pointing run's time, docs/performance.md); the file's bytes are the same.
+# Messages are checked and their values converted when written, then built, serialized and
+# handed to the MCAP writer this many at a time: that Python then runs for a batch in a row,
+# not between every sensor reading (~4 % of a coarse pointing run's time,
+# docs/performance.md); the file's bytes are the same.
 QUEUE_MESSAGES = 64
 
 _EVENT_LEVELS = {name: Log.Level.Value(name) for name in ("DEBUG", "INFO", "WARNING", "ERROR")}
@@ -109,7 +110,7 @@ class McapLog:
         self._file = open(self.path, "wb")  # closed by close()
         self._sink = _Sink(self._file)
         self._closed = False
-        self._pending: list[tuple[int, int, bytes, int]] = []
+        self._pending: list[tuple[int, int, type | None, Any, int]] = []  # `_add`, in order
         try:
             self._writer = _McapWriter(self._sink, chunk_size=chunk_size, compression=compression)
             self._writer.start(
@@ -159,7 +160,8 @@ class McapLog:
     def closed(self) -> bool:
         return self._closed
 
-    def _add(self, topic: str, t_unix_ns: int, msg: Any) -> None:
+    def _add(self, topic: str, t_unix_ns: int, msg: Any, msg_class: type | None = None) -> None:
+        """Queue ``msg`` (a message, or with ``msg_class`` the `schema.fields` of one)."""
         if self._closed:
             raise ValueError(f"McapLog {self.path} is closed")
         t = int(t_unix_ns)
@@ -167,15 +169,18 @@ class McapLog:
             raise ValueError(f"{topic}: time {t} ns is before 1970; MCAP times are unsigned")
         seq = self._sequence[topic]
         self._sequence[topic] = seq + 1
-        self._pending.append((self._channel_ids[topic], t, msg.SerializeToString(), seq))
+        self._pending.append((self._channel_ids[topic], t, msg_class, msg, seq))
         if len(self._pending) >= QUEUE_MESSAGES:
             self._drain()
 
     def _drain(self) -> None:
         """Hand the queued messages to the MCAP writer, in order."""
         add = self._writer.add_message
-        for channel_id, t, data, seq in self._pending:
-            add(channel_id=channel_id, log_time=t, data=data, publish_time=t, sequence=seq)
+        for channel_id, t, msg_class, msg, seq in self._pending:
+            if msg_class is not None:
+                msg = build(msg_class, t, msg)
+            add(channel_id=channel_id, log_time=t, data=msg.SerializeToString(),
+                publish_time=t, sequence=seq)
         self._pending.clear()
         # The MCAP writer writes to the file only when a chunk is full; push that chunk to the
         # OS at once, so a process that dies leaves every finished chunk on disk.
@@ -188,7 +193,7 @@ class McapLog:
         cls = self._classes.get(topic)
         if cls is None:
             raise KeyError(f"topic {topic!r} is not declared; declared: {sorted(self._classes)}")
-        self._add(topic, t_unix_ns, fill(cls, t_unix_ns, values))
+        self._add(topic, t_unix_ns, fields(cls, values), cls)
 
     def write_transform(
         self,

@@ -281,7 +281,15 @@ def fill(msg_class: type, t_unix_ns: int, values: Mapping[str, Any]) -> Any:
     ``values`` must hold exactly the declared fields: floats for DOUBLE, ints, bools, strings,
     length-3 arrays for VEC3 and scalar-first ``[w, x, y, z]`` arrays for QUAT. Missing or
     unknown names raise KeyError (a misspelt field must not vanish silently).
+    ``build(msg_class, t, fields(msg_class, values))``.
     """
+    return build(msg_class, t_unix_ns, fields(msg_class, values))
+
+
+def fields(msg_class: type, values: Mapping[str, Any]) -> dict[str, Any]:
+    """`fill`'s checks and conversions: the constructor's keyword arguments (Python numbers,
+    strings and dicts of them, so later changes to the arrays in ``values`` do not reach
+    them)."""
     plan, names = _plan(msg_class)
     if len(values) != len(names) or not names.issuperset(values):
         missing = sorted(names.difference(values))
@@ -289,10 +297,14 @@ def fill(msg_class: type, t_unix_ns: int, values: Mapping[str, Any]) -> Any:
         raise KeyError(
             f"{msg_class.DESCRIPTOR.full_name}: missing fields {missing}, unknown fields {unknown}"
         )
+    return {name: convert(values[name], name) for name, convert in plan}
+
+
+def build(msg_class: type, t_unix_ns: int, fields: Mapping[str, Any]) -> Any:
+    """The message from `fields`' output. One constructor call with every field (sub-messages
+    as dicts): the same message as setting the fields one by one, at less than half the
+    cost."""
     t = int(t_unix_ns)
-    # One constructor call with every field (sub-messages as dicts): the same message as
-    # setting the fields one by one, at less than half the cost.
-    fields = {name: convert(values[name], name) for name, convert in plan}
     return msg_class(timestamp={"seconds": t // _NS_PER_S, "nanos": t % _NS_PER_S}, **fields)
 
 
