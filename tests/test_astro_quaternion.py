@@ -242,6 +242,9 @@ def test_compiled_helpers_equal_the_python_ones_bit_for_bit():
         assert np.array_equal(compiled.q_from_rotvec(small), q_from_rotvec(small))
         assert np.array_equal(compiled.q_normalize(b), q_normalize(b))
         assert np.array_equal(compiled.q_to_R(a), q_to_R(a))
+        near = q_mul(a, q_from_rotvec(small))  # the small-angle branch at k % 3 == 0
+        assert np.array_equal(compiled.q_to_rotvec(b), q_to_rotvec(b))
+        assert np.array_equal(compiled.error_rotvec(a, near), q_to_rotvec(q_mul(q_conj(a), near)))
         angle = float(u[0])
         assert np.array_equal(compiled.R3(angle), R3(angle))
 

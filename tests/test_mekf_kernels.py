@@ -379,6 +379,7 @@ def test_mag_update_is_its_parts_in_order(normalize):
     zero field reports not ok."""
     rng = np.random.default_rng(21)
     gated = 0
+    zero = np.zeros(3)
     for _ in range(300):
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
@@ -392,13 +393,15 @@ def test_mag_update_is_its_parts_in_order(normalize):
                                           True, 2.0)
         nis, applied, dx, P1 = k.correct(P, nu, H, S, r * np.eye(3), gate)
         got = k.mag_update(q, w, P, b_meas, b_model, 1.2e-7, normalize, 6, beta, True, gate,
-                           2.0)
+                           2.0, (zero, zero, beta), (-1, -1, 6))
         assert got[0] and np.array_equal(got[1], nu) and np.array_equal(got[2], S)
         assert got[3] == nis and got[4] == applied and np.array_equal(got[5], dx)
         q1, w1 = (k.reset_attitude(q, dx[0:3]), w + dx[3:6]) if applied else (q, w)
         assert np.array_equal(got[6], q1) and np.array_equal(got[7], w1)
         assert np.array_equal(got[8], P1)
+        assert got[9][0] is zero and got[9][1] is zero  # not estimated: left as they are
+        assert np.array_equal(got[9][2], beta + dx[6:9] if applied else beta)
         gated += not applied
     assert 0 < gated < 300
     assert not k.mag_update(q, w, P, np.zeros(3), b_model, 1.2e-7, True, -1, beta, False, 5.0,
-                            2.0)[0]
+                            2.0, (zero, zero, zero), (-1, -1, -1))[0]

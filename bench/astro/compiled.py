@@ -81,6 +81,13 @@ def q_to_rotvec(q):
 
 
 @njit(cache=True)
+def error_rotvec(q_a, q_b):
+    """Rotation vector of ``q_a⁻¹ ⊗ q_b`` (the error of estimate a against b, in a's axes):
+    `q_to_rotvec`, `q_mul`, `q_conj` in one call."""
+    return q_to_rotvec(q_mul(q_conj(q_a), q_b))
+
+
+@njit(cache=True)
 def q_from_rotvec(v):
     """``[cos(θ/2), sin(θ/2) n̂]`` (`bench.astro.quaternion.q_from_rotvec`)."""
     th = math.sqrt(v @ v)

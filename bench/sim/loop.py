@@ -28,17 +28,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh
-from bench.astro.quaternion import (
-    R_to_q,
-    error_angles_321,
-    q_conj,
-    q_mul,
-    q_to_R,
-    q_to_rotvec,
-)
-from bench.astro.vector import cross3
+from bench.astro.quaternion import R_to_q, error_angles_321, q_to_R
+from bench.astro.vector import cross3, floats
 from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
 from bench.hardware import Truth
@@ -387,9 +381,12 @@ class Simulation:
              "est_nis": float(est.nis), "nav_pos_err_m": np.nan, "nav_vel_err_mps": np.nan}
         # attitude NEES with the reported 1-sigma (the covariance's diagonal): the error
         # rotation vector of q_est^-1 q_true in body axes, normalised per axis
-        sig = np.asarray(est.sigma_att_rad, dtype=float)
-        err = q_to_rotvec(q_mul(q_conj(q_est), truth.q_eci_body))
-        x["est_nees"] = float(np.sum((err / sig) ** 2)) if np.all(sig > 0) else np.nan
+        # (scalar code in numpy's order: its sum of three terms adds from the left)
+        sig = floats(est.sigma_att_rad)
+        e = [a / b for a, b in zip(compiled.error_rotvec(q_est, truth.q_eci_body).tolist(), sig,
+                                   strict=True)]
+        x["est_nees"] = (e[0] * e[0] + e[1] * e[1]) + e[2] * e[2] \
+            if all(b > 0 for b in sig) else np.nan
         if est.r_ecef_m is not None:
             R, r, v = truth.R_ecef_eci, truth.r_eci_m, truth.v_eci_mps
             r_ecef = R @ r

@@ -392,6 +392,9 @@ class MagMekf:
                            * (3 if config.mag_bias_slice else 0))
         self._m_res = (np.array(config.residual_dipole_Am2, dtype=float)
                        if any(config.residual_dipole_Am2) else None)
+        # first columns of the torque-bias, dipole-error and magnetometer-bias states (-1: none)
+        self._extra_cols = tuple(-1 if sl is None else sl.start for sl in (
+            config.torque_slice, config.dipole_slice, config.mag_bias_slice))
         self.state: MagMekfState | None = None
 
     def set_rate_noise(self, rate_noise_radps2_rtHz: float) -> None:
@@ -531,12 +534,13 @@ class MagMekf:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
         c = self.config
-        bias_col = -1 if c.mag_bias_slice is None else c.mag_bias_slice.start
-        ok, nu, S, nis, applied, dx, q, w, P = kernels.mag_update(
+        bias_col = self._extra_cols[2]
+        ok, nu, S, nis, applied, _, q, w, P, extra = kernels.mag_update(
             s.q_eci_body, s.w_body_radps, s.P, np.asarray(b_meas_body_T, dtype=float),
             np.asarray(b_model_eci_T, dtype=float), c.mag_noise_T, c.normalize_field,
             bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, c.linearization_noise,
-            c.gate_nis, 2.0)
+            c.gate_nis, 2.0, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
+            self._extra_cols)
         if not ok:
             raise ValueError("cannot normalise a zero field vector")
         s.innovation, s.nis = nu, nis
@@ -546,7 +550,7 @@ class MagMekf:
             s.n_rejected += 1
         else:
             s.q_eci_body, s.w_body_radps, s.P = q, w, P
-            self._reset_extra_states(dx)
+            s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
         self._guard(nis)
         return nu.copy()
 
@@ -561,28 +565,18 @@ class MagMekf:
         if abs(float(t_s) - s.t_s) > 1e-6:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
-        nu, nis, applied, dx, q, w, P = kernels.attitude_update(
+        nu, nis, applied, _, q, w, P, extra = kernels.attitude_update(
             s.q_eci_body, s.w_body_radps, s.P, np.asarray(q_meas_eci_body, dtype=float),
-            np.asarray(R_body_rad2, dtype=float), self.config.gate_nis)
+            np.asarray(R_body_rad2, dtype=float), self.config.gate_nis,
+            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols)
         s.innovation, s.nis = nu, nis
         if applied:
             s.q_eci_body, s.w_body_radps, s.P = q, w, P
-            self._reset_extra_states(dx)
+            s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
         else:  # an outlier: not applied
             s.n_rejected += 1
         self._guard(nis)
         return nu.copy()
-
-    def _reset_extra_states(self, dx: np.ndarray) -> None:
-        """The torque-bias, dipole-error and magnetometer-bias states take their share of
-        the correction."""
-        s, c = self.state, self.config
-        if c.torque_slice is not None:
-            s.torque_bias_Nm = s.torque_bias_Nm + dx[c.torque_slice]
-        if c.dipole_slice is not None:
-            s.dipole_error_Am2 = s.dipole_error_Am2 + dx[c.dipole_slice]
-        if c.mag_bias_slice is not None:
-            s.mag_bias_T = s.mag_bias_T + dx[c.mag_bias_slice]
 
     def _guard(self, nis: float) -> None:
         """Divergence guard: P back to P0 when the recent NIS (gated updates included) says

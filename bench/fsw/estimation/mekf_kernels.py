@@ -223,11 +223,13 @@ def correct(P, nu, H, S, R, gate_nis):
 
 
 @njit(cache=True)
-def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, gate_nis):
+def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, gate_nis,
+                    extra_states, extra_cols):
     """A measured attitude (`mag_mekf.MagMekf.update_attitude`): innovation
     ``ν = log(q̂⁻¹ ⊗ q_meas)`` (body, rad), H = [I 0], ``S = P_θθ + R``, then `correct`;
-    if applied, the reset ``q̂ ← normalize(q̂ ⊗ δq(δθ))``, ``ω̂ ← ω̂ + δω``. Returns
-    (ν, nis, applied, dx, q, w, P); not applied: the state unchanged."""
+    if applied, the reset ``q̂ ← normalize(q̂ ⊗ δq(δθ))``, ``ω̂ ← ω̂ + δω`` and the extra
+    states' share (`add_extra_states`). Returns (ν, nis, applied, dx, q, w, P, extra
+    states); not applied: the state unchanged."""
     nx = P.shape[0]
     nu = _to_rotvec(_mul(_conj(q_eci_body), q_meas_eci_body))
     H = np.zeros((3, nx))
@@ -236,9 +238,26 @@ def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, g
     S = P[0:3, 0:3] + R_body_rad2
     nis, applied, dx, P = correct(P, nu, H, S, R_body_rad2, gate_nis)
     if not applied:
-        return nu, nis, False, dx, q_eci_body, w_body_radps, P
+        return nu, nis, False, dx, q_eci_body, w_body_radps, P, extra_states
     q = _normalize(_mul(q_eci_body, _from_rotvec(dx[0:3])))
-    return nu, nis, True, dx, q, w_body_radps + dx[3:6], P
+    return (nu, nis, True, dx, q, w_body_radps + dx[3:6], P,
+            add_extra_states(extra_states, extra_cols, dx))
+
+
+@njit(cache=True)
+def add_extra_states(extra_states, extra_cols, dx):
+    """The torque-bias, dipole-error and magnetometer-bias estimates (a tuple of three
+    3-vectors) after an applied correction: each plus its share of dx, from its column in
+    ``extra_cols`` (−1: not estimated, left as it is)."""
+    tb, de, mb = extra_states
+    ct, cd, cb = extra_cols
+    if ct >= 0:
+        tb = tb + dx[ct:ct + 3]
+    if cd >= 0:
+        de = de + dx[cd:cd + 3]
+    if cb >= 0:
+        mb = mb + dx[cb:cb + 3]
+    return tb, de, mb
 
 
 @njit(cache=True)
@@ -275,19 +294,21 @@ def mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize, mag_bias_c
 
 @njit(cache=True)
 def mag_update(q, w, P, b_meas, b_model_eci, mag_noise_T, normalize, mag_bias_col, mag_bias,
-               with_linearization_noise, gate_nis, two):
+               with_linearization_noise, gate_nis, two, extra_states, extra_cols):
     """One magnetometer update (`mag_mekf.MagMekf.update_mag`): `mag_innovation`, `correct`
-    with R = r I and, if applied, the reset of q (`reset_attitude`) and ω. Returns
-    (ok, ν, S, nis, applied, dx, q, w, P); ok False for a zero field (nothing else valid)."""
+    with R = r I and, if applied, the reset of q (`reset_attitude`) and ω and the extra
+    states' share (`add_extra_states`). Returns (ok, ν, S, nis, applied, dx, q, w, P, extra
+    states); ok False for a zero field (nothing else valid)."""
     nu, H, S, r, ok = mag_innovation(q, b_meas, b_model_eci, P, mag_noise_T, normalize,
                                      mag_bias_col, mag_bias, with_linearization_noise, two)
     if not ok:
-        return False, nu, S, 0.0, False, np.zeros(P.shape[0]), q, w, P
+        return False, nu, S, 0.0, False, np.zeros(P.shape[0]), q, w, P, extra_states
     nis, applied, dx, P = correct(P, nu, H, S, r * np.eye(3), gate_nis)
     if applied:
         q = reset_attitude(q, dx[0:3])
         w = w + dx[3:6]
-    return True, nu, S, nis, applied, dx, q, w, P
+        extra_states = add_extra_states(extra_states, extra_cols, dx)
+    return True, nu, S, nis, applied, dx, q, w, P, extra_states
 
 
 @njit(cache=True)
