@@ -143,17 +143,19 @@ class TorqueRods:
 
     def target_for(self, m_cmd_body_Am2: np.ndarray) -> np.ndarray:
         """The target a command would give (limits, PWM, faults), without applying it."""
+        return self._target_of(vec(m_cmd_body_Am2, 3, "dipole command"))
+
+    def _target_of(self, m_cmd: np.ndarray) -> np.ndarray:
         c = self.config
-        m = _target(vec(m_cmd_body_Am2, 3, "dipole command"), c.max_dipole_Am2,
-                    c.saturation is Saturation.CLIP, c.pwm_period_s > 0.0, c.pwm_levels,
-                    self._reversed, self._dead)
+        m = _target(m_cmd, c.max_dipole_Am2, c.saturation is Saturation.CLIP,
+                    c.pwm_period_s > 0.0, c.pwm_levels, self._reversed, self._dead)
         for axis, held in self._stuck.items():
             m[axis] = held
         return m
 
     def _update_target(self) -> None:
         c = self.config
-        self._target = m = self.target_for(self._cmd)
+        self._target = m = self._target_of(self._cmd)  # the command is checked already
         self._duty = np.abs(m) / c.max_dipole_Am2 if c.pwm_period_s > 0.0 else np.zeros(3)
 
     def moment_after(self, dt_s: float) -> np.ndarray:

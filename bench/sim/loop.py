@@ -274,7 +274,8 @@ class Simulation:
         instants = self.schedule.sensor_instants(k0, k1)
         starts = np.zeros(k1 - k0, dtype=bool)
         starts[0] = True
-        starts[[m - k0 for m in instants]] = True
+        for m in instants:
+            starts[m - k0] = True
         tape = self._actuation.advance(k0, k1, starts, self._rod_off_step, self.env_stage)
         step_s = self.s.time.physics_step_s
         d = self.plant.data
