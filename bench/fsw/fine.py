@@ -53,9 +53,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh, ecef_to_geodetic
-from bench.astro.quaternion import q_conj, q_mul, q_rotate, q_to_R
+from bench.astro.quaternion import q_conj, q_rotate, q_to_R
 from bench.astro.sun_almanac import sun_mod_m
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
@@ -147,6 +148,7 @@ class FineAdcs:
         self.T = context.fsw_period_s
         self.J = np.asarray(context.inertia_kgm2, dtype=float)
         self.q_body_st = np.asarray(context.q_body_star_tracker, dtype=float)
+        self._q_st_body = q_conj(self.q_body_st)
         self.p_imager_body = np.asarray(context.p_body_imager_m, dtype=float)
         self.epoch = epoch = Epoch.from_iso(context.epoch_utc_iso)
         self.nav = GpsNavigator(GpsNavConfig(frame=c.onboard_frame), epoch)
@@ -238,7 +240,8 @@ class FineAdcs:
         for st in meas.star_tracker:
             if not st.valid:
                 continue
-            q_meas = q_mul(np.asarray(st.q_eci_sensor, float), q_conj(self.q_body_st))
+            # compiled.q_mul: bench.astro.quaternion's product, the same doubles
+            q_meas = compiled.q_mul(np.asarray(st.q_eci_sensor, float), self._q_st_body)
             if self.mekf.state is None:
                 self.mekf.initialize(q_meas, np.zeros(3), st.t_s)  # rate unknown: 0.5 deg/s
                 continue

@@ -42,17 +42,28 @@ class WheelTach(SensorModel):
 
     BIAS_SHAPE = None
 
+    _jumps: tuple[tuple[int, float, float], np.ndarray] | None = None
+
     def _measure(self, truth: Truth):
         c = self.config
         w = np.array(truth.wheel_speed_radps, dtype=float)
         jump = self._bias_jump
-        jumps = jump if isinstance(jump, np.ndarray) else np.full(w.shape[0], float(jump))
+        jumps = jump if isinstance(jump, np.ndarray) else self._scalar_jumps(w.shape[0],
+                                                                             float(jump))
         noise = self.rng.standard_normal(w.shape[0]) if c.noise_radps > 0.0 else w
         meas = _reading(w, c.bias_radps, jumps, c.noise_radps, noise, c.quantum_radps)
         return WheelTachReading(truth.t_s, meas), {"speed_radps": w}, Status.OK
 
     def _invalid(self, message: WheelTachReading) -> None:
         return None
+
+    def _scalar_jumps(self, n: int, jump: float) -> np.ndarray:
+        """A scalar bias jump for each of n wheels, kept while it stays the same (signed
+        zero included): the readings do not change it."""
+        key = (n, jump, math.copysign(1.0, jump))
+        if self._jumps is None or self._jumps[0] != key:
+            self._jumps = (key, np.full(n, jump))
+        return self._jumps[1]
 
 
 @njit(cache=True)
