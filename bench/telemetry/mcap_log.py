@@ -44,7 +44,7 @@ DEFAULT_CHUNK_SIZE = 1024 * 1024
 # Messages are checked and their values converted when written, then built, serialized and
 # handed to the MCAP writer this many at a time: that Python then runs for a batch in a row,
 # not between every sensor reading (~4 % of a coarse pointing run's time,
-# docs/performance.md); the file's bytes are the same.
+# docs/performance.md); the same messages in the same order.
 QUEUE_MESSAGES = 64
 
 _EVENT_LEVELS = {name: Log.Level.Value(name) for name in ("DEBUG", "INFO", "WARNING", "ERROR")}

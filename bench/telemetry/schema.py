@@ -300,12 +300,12 @@ def fields(msg_class: type, values: Mapping[str, Any]) -> dict[str, Any]:
     return {name: convert(values[name], name) for name, convert in plan}
 
 
-def build(msg_class: type, t_unix_ns: int, fields: Mapping[str, Any]) -> Any:
+def build(msg_class: type, t_unix_ns: int, kwargs: Mapping[str, Any]) -> Any:
     """The message from `fields`' output. One constructor call with every field (sub-messages
     as dicts): the same message as setting the fields one by one, at less than half the
     cost."""
     t = int(t_unix_ns)
-    return msg_class(timestamp={"seconds": t // _NS_PER_S, "nanos": t % _NS_PER_S}, **fields)
+    return msg_class(timestamp={"seconds": t // _NS_PER_S, "nanos": t % _NS_PER_S}, **kwargs)
 
 
 # --- documentation ---------------------------------------------------------------------------
