@@ -106,3 +106,24 @@ def test_onboard_field_repeated_question_gets_the_uncached_answer(frame):
         fresh = OnboardField(OnboardFieldConfig(frame=frame), EPOCH)
         fresh.b_eci_T(f._anchor[0], rng.normal(size=3) * 7e6)  # the same anchor, not kept
         assert np.array_equal(again, fresh.b_eci_T(t, r))
+
+
+def test_dynamic_pressure_ratio_is_its_python_expression_bit_for_bit():
+    """The compiled ratio against its Python definition (`frames.ecef_to_geodetic`'s height,
+    `vector.cross3`, numpy's dot, `math.exp`) over random LEO states; NaN stays NaN."""
+    from bench.astro.constants import W_EARTH_ERA_RADPS
+    from bench.astro.frames import ecef_to_geodetic
+    from bench.astro.vector import cross3
+    from bench.fsw.fine import dynamic_pressure_ratio
+
+    rng = np.random.default_rng(8)
+    for _ in range(2000):
+        r_ecef = rng.normal(size=3) * 6.9e6 / math.sqrt(3.0) * rng.uniform(0.95, 1.1)
+        r = rng.normal(size=3) * 4e6
+        v = rng.normal(size=3) * 4.4e3
+        H = rng.uniform(30e3, 90e3)
+        _, _, h = ecef_to_geodetic(r_ecef)
+        v_rel = v - cross3((0.0, 0.0, W_EARTH_ERA_RADPS), r)
+        want = math.exp(-(h - 500e3) / H) * float(v_rel @ v_rel) / 7600.0 ** 2
+        assert dynamic_pressure_ratio(r_ecef, r, v, H) == want
+    assert math.isnan(dynamic_pressure_ratio(np.full(3, np.nan), r, v, 63.8e3))

@@ -53,7 +53,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
-from bench.astro import compiled
+from bench.astro import compiled, erfa_kernels
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.frames import R_eci_lvlh, ecef_to_geodetic
 from bench.astro.quaternion import q_conj, q_rotate, q_to_R
@@ -394,10 +394,30 @@ def dynamic_pressure_ratio(r_ecef_m: np.ndarray, r_eci_m: np.ndarray, v_eci_mps:
     latitude than at the equator on a circular orbit: 18 % less density at a 64 km scale
     height) and the speed relative to the co-rotating atmosphere, v − ω⊕ × r (Vallado
     §8.6.2). The torque-bias states, multiplied by it, stand for the aerodynamic torque at
-    the reference."""
-    _, _, h = ecef_to_geodetic(r_ecef_m)
-    v_rel = np.asarray(v_eci_mps, float) - cross3((0.0, 0.0, W_EARTH_ERA_RADPS), r_eci_m)
-    return math.exp(-(h - h_ref_m) / scale_height_m) * float(v_rel @ v_rel) / v_ref_mps ** 2
+    the reference. Compiled (`_dynamic_pressure_ratio`: the height from ERFA's gc2gd as
+    `frames.ecef_to_geodetic`, the same arithmetic)."""
+    r_ecef = np.asarray(r_ecef_m, dtype=float)
+    ratio, ok = _dynamic_pressure_ratio(r_ecef, np.asarray(r_eci_m, dtype=float),
+                                        np.asarray(v_eci_mps, dtype=float),
+                                        float(scale_height_m), float(h_ref_m),
+                                        float(v_ref_mps))
+    if not ok:
+        ecef_to_geodetic(r_ecef)  # raises, as ERFA does
+    return ratio
+
+
+_EARTH_RATE_ECI = np.array([0.0, 0.0, W_EARTH_ERA_RADPS])
+
+
+@njit(cache=True)
+def _dynamic_pressure_ratio(r_ecef_m, r_eci_m, v_eci_mps, scale_height_m, h_ref_m, v_ref_mps):
+    """`dynamic_pressure_ratio` after its conversions: (ratio, ok), ok False for ERFA's
+    error status."""
+    _, _, h, status = erfa_kernels.gc2gd(1, r_ecef_m[0], r_ecef_m[1], r_ecef_m[2])
+    if status != 0:
+        return 0.0, False
+    v_rel = v_eci_mps - compiled.cross3(_EARTH_RATE_ECI, r_eci_m)
+    return math.exp(-(h - h_ref_m) / scale_height_m) * (v_rel @ v_rel) / v_ref_mps ** 2, True
 
 
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:
