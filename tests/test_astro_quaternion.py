@@ -308,3 +308,23 @@ def test_compiled_rotations_equal_their_python_definitions_bit_for_bit():
         r, v = rng.normal(size=3) * 7e6, rng.normal(size=3) * 7.6e3
         assert np.array_equal(R_eci_lvlh(r, v), _ref_R_eci_lvlh(r, v))
     assert branches == {0, 1, 2, 3}
+
+
+def test_compiled_lvlh_attitude_and_boresight_are_the_python_chains():
+    """`compiled.lvlh_attitude` (the LVLH target) and the sun exclusion's boresight test
+    against the Python steps they replace, bit for bit."""
+    from bench.astro.frames import R_eci_lvlh
+    from bench.astro.quaternion import R_to_q
+    from bench.fsw.guidance.sun_exclusion import _boresight_and_cos
+
+    rng = np.random.default_rng(12)
+    for _ in range(2000):
+        r, v = rng.normal(size=3) * 7e6, rng.normal(size=3) * 7.5e3
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        assert np.array_equal(compiled.lvlh_attitude(r, v, q), q_mul(R_to_q(R_eci_lvlh(r, v)), q))
+        axis, s = rng.normal(size=3), rng.normal(size=3)
+        s /= np.linalg.norm(s)
+        b, cos_bs = _boresight_and_cos(q, axis, s)
+        b_ref = q_rotate(q, axis)
+        assert np.array_equal(b, b_ref) and cos_bs == float(b_ref @ s)

@@ -145,6 +145,13 @@ def R_eci_lvlh(r, v):
 
 
 @njit(cache=True)
+def lvlh_attitude(r, v, q_lvlh_body):
+    """``q_eci_body`` of an attitude fixed in LVLH: ``R_to_q(R_eci_lvlh(r, v)) ⊗ q_lvlh_body``
+    (`bench.fsw.guidance.targets.reference_attitude`'s LVLH target) in one call."""
+    return q_mul(R_to_q(R_eci_lvlh(r, v)), q_lvlh_body)
+
+
+@njit(cache=True)
 def R_to_q(R):
     """Unit quaternion (w >= 0) of a rotation matrix, Shepperd's method
     (`bench.astro.quaternion.R_to_q`)."""

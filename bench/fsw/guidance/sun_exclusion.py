@@ -18,8 +18,10 @@ errors (ADC-4: 3°); the output boresight is never inside κ (property test).
 import math
 
 import numpy as np
+from numba import njit
 
-from bench.astro.quaternion import q_from_axis_angle, q_mul, q_rotate
+from bench.astro import compiled
+from bench.astro.quaternion import q_from_axis_angle, q_mul
 from bench.astro.vector import cross3
 
 _DEGENERATE = math.sin(0.5 * math.pi / 180.0)
@@ -30,9 +32,9 @@ def exclude_sun(q_eci_body: np.ndarray, boresight_body: np.ndarray, sun_eci_unit
                 ) -> tuple[np.ndarray, bool, np.ndarray | None]:
     """``(q_eci_body', active, push_eci)``: the attitude with the boresight moved to the
     keep-out cone's edge if it was inside (``active``), and the push direction d̂ used."""
-    b = q_rotate(q_eci_body, boresight_body)
     s = np.asarray(sun_eci_unit, dtype=float)
-    cos_bs = float(b @ s)
+    b, cos_bs = _boresight_and_cos(np.asarray(q_eci_body, dtype=float),
+                                   np.asarray(boresight_body, dtype=float), s)
     if cos_bs <= math.cos(keep_out_rad):
         return q_eci_body, False, None
     d = b - cos_bs * s
@@ -54,3 +56,11 @@ def exclude_sun(q_eci_body: np.ndarray, boresight_body: np.ndarray, sun_eci_unit
         na = float(np.linalg.norm(axis))
     angle = math.acos(min(1.0, max(-1.0, float(b @ b_new))))
     return q_mul(q_from_axis_angle(axis / na, angle), q_eci_body), True, d
+
+
+@njit(cache=True)
+def _boresight_and_cos(q_eci_body, boresight_body, sun_eci_unit):
+    """The boresight in ECI (`quaternion.q_rotate`) and its cosine to the Sun, compiled (the
+    test of every call; the same doubles)."""
+    b = compiled.q_rotate(q_eci_body, boresight_body)
+    return b, b @ sun_eci_unit

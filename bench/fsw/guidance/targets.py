@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bench.astro import compiled
 from bench.astro.frames import R_eci_lvlh
-from bench.astro.quaternion import R_to_q, q_from_euler321, q_mul, q_normalize
+from bench.astro.quaternion import R_to_q, q_from_euler321, q_normalize
 from bench.astro.vector import cross3
 
 KINDS = ("lvlh", "inertial", "sun", "cubesat")
@@ -119,9 +120,12 @@ def reference_attitude(target: PointingTarget, r_eci_m: np.ndarray, v_eci_mps: n
                        los_eci_unit: np.ndarray | None = None) -> np.ndarray:
     """``q_eci_ref`` the target asks for, from the position/velocity (LVLH), the Sun's unit
     vector (sun) and the line of sight to the CubeSat from the imager (cubesat)."""
+    if target.kind == "lvlh":  # compiled: the same doubles as the steps of the other kinds
+        r, v = np.asarray(r_eci_m, dtype=float), np.asarray(v_eci_mps, dtype=float)
+        if r.shape != (3,) or v.shape != (3,):
+            raise ValueError(f"reference_attitude needs 3-vectors, got {r.shape}, {v.shape}")
+        return compiled.lvlh_attitude(r, v, target.q_fixed)
     R_lvlh = R_eci_lvlh(r_eci_m, v_eci_mps)
-    if target.kind == "lvlh":
-        return q_mul(R_to_q(R_lvlh), target.q_fixed)
     if target.kind == "inertial":
         return target.q_fixed
     if target.kind == "sun":
