@@ -19,8 +19,6 @@ import math
 import numpy as np
 from numba import njit
 
-from bench.astro.vector import max_abs
-
 
 def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm2: float
               ) -> float:
@@ -29,9 +27,20 @@ def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm
 
 
 def saturate_per_axis(m_Am2: np.ndarray, m_max_Am2: float) -> np.ndarray:
-    """Scale the vector so no axis exceeds m_max (direction kept)."""
-    peak = max_abs(m_Am2)  # a NaN axis gives NaN: nothing scaled
-    return m_Am2 * (m_max_Am2 / peak) if peak > m_max_Am2 else m_Am2
+    """Scale the vector so no axis exceeds m_max (direction kept; a NaN axis: nothing
+    scaled). Compiled: `_saturate`."""
+    return _saturate(np.asarray(m_Am2, dtype=float), float(m_max_Am2))
+
+
+@njit(cache=True)
+def _saturate(m, m_max):
+    """``m (m_max / max|m_i|)`` above the limit, else m itself; a NaN axis scales nothing."""
+    peak = 0.0
+    for x in m:
+        if x != x:
+            return m
+        peak = max(peak, abs(x))
+    return m * (m_max / peak) if peak > m_max else m
 
 
 def bdot_dipole(b_prev_body_T: np.ndarray, b_now_body_T: np.ndarray, dt_s: float,
@@ -49,10 +58,4 @@ def _bdot(b_prev, b_now, dt_s, gain, m_max):
     u_prev = b_prev / np.sqrt(b_prev @ b_prev)
     b_norm = np.sqrt(b_now @ b_now)
     u_now = b_now / b_norm
-    m = -(gain / b_norm) * (u_now - u_prev) / dt_s
-    peak = 0.0
-    for x in m:
-        if x != x:
-            return m  # a NaN axis: nothing to scale (saturate_per_axis)
-        peak = max(peak, abs(x))
-    return m * (m_max / peak) if peak > m_max else m
+    return _saturate(-(gain / b_norm) * (u_now - u_prev) / dt_s, m_max)
