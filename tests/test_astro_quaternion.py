@@ -328,3 +328,20 @@ def test_compiled_lvlh_attitude_and_boresight_are_the_python_chains():
         b, cos_bs = _boresight_and_cos(q, axis, s)
         b_ref = q_rotate(q, axis)
         assert np.array_equal(b, b_ref) and cos_bs == float(b_ref @ s)
+
+
+def test_compiled_guidance_steps_are_the_python_chains():
+    """The guidance's target rate and its advance of an attitude by a rate (`guidance.
+    _rate_between`, `_advanced`) against the quaternion chains they replace, bit for bit,
+    from rates of a slew's (1e-2 rad/s) to below the small-angle branch (1e-9 rad)."""
+    from bench.fsw.guidance.guidance import _advanced, _rate_between
+
+    rng = np.random.default_rng(13)
+    for i in range(2000):
+        q0 = rng.normal(size=4)
+        q0 /= np.linalg.norm(q0)
+        w = rng.normal(size=3) * 10.0 ** -(2 + i % 8)
+        q1 = q_mul(q_from_rotvec(w), q0)
+        assert np.array_equal(_rate_between(q0, q1, 1.0),
+                              q_rotate(q0, q_to_rotvec(q_mul(q_conj(q0), q1)) / 1.0))
+        assert np.array_equal(_advanced(q0, w, 0.7), q_mul(q_from_rotvec(w * 0.7), q0))

@@ -60,9 +60,9 @@ from bench.astro.quaternion import q_conj, q_rotate, q_to_R
 from bench.astro.sun_almanac import sun_mod_m
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3
-from bench.fsw.control.bdot import saturate_per_axis
+from bench.fsw.control.bdot import _saturate
 from bench.fsw.control.gains import design_pd_gains
-from bench.fsw.control.pd import pd_torque
+from bench.fsw.control.pd import errors_kernel
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig
 from bench.fsw.estimation.message import estimate_message
 from bench.fsw.guidance.guidance import Guidance, GuidanceConfig, predicted_albedo
@@ -177,6 +177,7 @@ class FineAdcs:
         self.relnav = None if c.cubesat_deploy_lvlh_m is None else RelativeNavigator(
             RelNavConfig(los_sigma_rad=c.los_sigma_deg * DEG), 0.0, c.cubesat_deploy_lvlh_m,
             c.cubesat_deploy_velocity_lvlh_mps, c.relnav_sigma_pos_m, c.relnav_sigma_vel_mps)
+        self._m_res = np.asarray(c.residual_dipole_Am2, dtype=float)
         self.h_w = np.zeros(3)
         self.wheel_cmd = np.zeros(3)  # motor torque held over the current cycle
         self._tau_rods = np.zeros(3)  # the rods' known torque over the current cycle
@@ -343,27 +344,18 @@ class FineAdcs:
         wheel_cmd, dipole, ideal, g = np.zeros(3), np.zeros(3), None, None
         if st is not None and self.nav.initialised and self.gains is not None:
             g = self.guidance.step(t, self.T, st.q_eci_body, self._geometry)
-            ideal = pd_torque(g.q_eci_cmd, st.q_eci_body, st.w_body_radps, g.w_cmd_eci_radps,
-                              self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad) + \
-                self.J @ q_rotate(q_conj(st.q_eci_body), g.wdot_cmd_eci_radps2)
-            w = st.w_body_radps
-            u = ideal + cross3(w, self.J @ w + self.h_w)  # gyroscopic terms, Eq. 70
             r, _ = self.nav.state_at(t)
             h_norm = float(np.linalg.norm(self.h_w))
             cap = c.wheel_capacity_Nms
             # a slew parks momentum in the wheels only for its duration: no dump start
             self.dumping = (h_norm > c.dump_start_fraction * cap and not g.slewing) or \
                 (self.dumping and h_norm > c.dump_stop_fraction * cap)
-            b_body = q_rotate(q_conj(st.q_eci_body), self.field.b_eci_T(t, r))
-            m_ff = -np.asarray(c.residual_dipole_Am2) / (c.actuation_s / self.T)
-            m_dump = momentum_dump_dipole(self.h_w, b_body, c.dump_gain_per_s) / \
-                (c.actuation_s / self.T) if self.dumping else np.zeros(3)
-            dipole = saturate_per_axis(m_dump + m_ff, c.m_max_Am2)
-            tau_rods = cross3(dipole, b_body) * (c.actuation_s / self.T)
-            # the wheels also take the known magnetic torque (the dump's, what is left of
-            # the residual dipole's after the feed-forward), so the PD law does not see it
-            tau_mag = tau_rods + cross3(np.asarray(c.residual_dipole_Am2), b_body)
-            wheel_cmd = np.clip(tau_mag - u, -c.wheel_max_torque_Nm, c.wheel_max_torque_Nm)
+            ideal, wheel_cmd, dipole, tau_rods = wheel_and_rod_law(
+                g.q_eci_cmd, st.q_eci_body, st.w_body_radps, g.w_cmd_eci_radps,
+                g.wdot_cmd_eci_radps2, self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad,
+                self.J, self.h_w, self.field.b_eci_T(t, r), self.dumping,
+                float(c.dump_gain_per_s), c.actuation_s / self.T, self._m_res,
+                float(c.m_max_Am2), float(c.wheel_max_torque_Nm))
             # on the bus over the next cycle, until the tachometers measure it: the motor
             # torque's reaction (friction unknown) and the rods'
             self.torque_est = -wheel_cmd + tau_rods
@@ -418,6 +410,40 @@ def _dynamic_pressure_ratio(r_ecef_m, r_eci_m, v_eci_mps, scale_height_m, h_ref_
         return 0.0, False
     v_rel = v_eci_mps - compiled.cross3(_EARTH_RATE_ECI, r_eci_m)
     return math.exp(-(h - h_ref_m) / scale_height_m) * (v_rel @ v_rel) / v_ref_mps ** 2, True
+
+
+@njit(cache=True)
+def wheel_and_rod_law(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps,
+                      wdot_cmd_eci_radps2, kp_Nm_per_rad, kd_Nms_per_rad, J, h_w_Nms,
+                      b_eci_T, dumping, dump_gain_per_s, duty, m_res_body_Am2, m_max_Am2,
+                      wheel_max_torque_Nm):
+    """One cycle's control law (`FineAdcs.control`, docs in the module's header), compiled:
+    the quaternion PD torque (`pd.pd_torque`) plus J ω̇_cmd in body axes, the gyroscopic
+    terms ω̂ × (J ω̂ + h_w) (Eq. 70), the rods' dipole — the momentum dump's
+    (`momentum_dump_dipole`, if dumping) and the residual dipole's feed-forward, each
+    divided by the duty cycle (actuation time / cycle), saturated per axis
+    (`bdot.saturate_per_axis`) — their torque over the cycle, and the wheel command
+    τ_mag − u limited to the wheels' torque: the wheels also take the known magnetic torque
+    τ_mag (the dump's, and what is left of the residual dipole's after the feed-forward), so
+    the PD law does not see it. The same operations in the same order as those
+    functions (tests/test_fine_adcs.py checks it bit for bit). Returns (ideal torque, wheel
+    command, dipole, rods' torque), body axes."""
+    angle_vec, rate_rel = errors_kernel(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps)
+    q_body_eci = compiled.q_conj(q_eci_body)
+    ideal = (-kp_Nm_per_rad * angle_vec - kd_Nms_per_rad * rate_rel) + \
+        J @ compiled.q_rotate(q_body_eci, wdot_cmd_eci_radps2)
+    u = ideal + compiled.cross3(w_body_radps, J @ w_body_radps + h_w_Nms)
+    b_body = compiled.q_rotate(q_body_eci, b_eci_T)
+    m_ff = -m_res_body_Am2 / duty
+    if dumping:
+        m_dump = dump_gain_per_s * compiled.cross3(h_w_Nms, b_body) / (b_body @ b_body) / duty
+    else:
+        m_dump = np.zeros(3)
+    dipole = _saturate(m_dump + m_ff, m_max_Am2)
+    tau_rods = compiled.cross3(dipole, b_body) * duty
+    tau_mag = tau_rods + compiled.cross3(m_res_body_Am2, b_body)
+    wheel = np.minimum(np.maximum(tau_mag - u, -wheel_max_torque_Nm), wheel_max_torque_Nm)
+    return ideal, wheel, dipole, tau_rods
 
 
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:

@@ -43,19 +43,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from bench.astro import compiled
 from bench.astro.constants import R_EARTH_M
 from bench.astro.quaternion import (
-    q_conj,
     q_from_axis_angle,
-    q_from_rotvec,
     q_mul,
     q_rotate,
-    q_to_rotvec,
 )
 from bench.astro.vector import cross3
 from bench.fsw.guidance.slew import SlewLimiter
-from bench.fsw.guidance.sun_exclusion import exclude_sun
+from bench.fsw.guidance.sun_exclusion import _boresight_and_cos, exclude_sun
 from bench.fsw.guidance.targets import BORESIGHT_BODY, PointingTarget, reference_attitude
 
 DEG = math.pi / 180.0
@@ -138,7 +137,8 @@ class Guidance:
         return q, active
 
     def _inside(self, q: np.ndarray, sun: np.ndarray, tol: float = 0.0) -> bool:
-        return float(q_rotate(q, BORESIGHT_BODY) @ sun) > math.cos(self.c.keep_out_rad) + tol
+        return float(_boresight_and_cos(q, BORESIGHT_BODY, sun)[1]) > \
+            math.cos(self.c.keep_out_rad) + tol
 
     def _slide(self, q_tgt: np.ndarray, sun: np.ndarray, dt_s: float
                ) -> tuple[np.ndarray, np.ndarray]:
@@ -164,8 +164,7 @@ class Guidance:
         """``w`` with the part that turns the boresight of ``q`` towards the Sun capped so
         that braking at the slew acceleration α stops it on the keep-out cone's edge
         (approach speed ≤ √(2 α (θ − κ)), θ its angle to the Sun), or None if within."""
-        b = q_rotate(q, BORESIGHT_BODY)
-        cos_t = float(b @ sun)
+        b, cos_t = _boresight_and_cos(q, BORESIGHT_BODY, sun)
         towards = sun - cos_t * b  # tangent to the sphere, from the boresight to the Sun
         n = float(np.linalg.norm(towards))
         if n < 1e-9:
@@ -182,7 +181,7 @@ class Guidance:
              ) -> GuidanceOutput:
         q0, excl = self._target_at(t_s, geometry)
         q1, _ = self._target_at(t_s + dt_s, geometry)
-        w_tgt_eci = q_rotate(q0, q_to_rotvec(q_mul(q_conj(q0), q1)) / dt_s)
+        w_tgt_eci = _rate_between(q0, q1, dt_s)
         # a target moving faster than the slew rate (the keep-out edge swept round during a
         # near-crossing of the Sun) is chased by the limiter alone, without its rate
         fast = float(np.linalg.norm(w_tgt_eci)) > self.c.slew_rate_radps
@@ -192,16 +191,15 @@ class Guidance:
             self.limiter.reset(q_eci_est, q0)
         elif fast:
             self.limiter.reset(self.q_cmd, q0, keep_speed=True)
-        elif self._q_tgt_prev is not None and float(np.linalg.norm(q_to_rotvec(
-                q_mul(q_conj(self._q_tgt_prev), q0)))) > 2.0 * self.c.slew_rate_radps * dt_s:
+        elif self._q_tgt_prev is not None and float(np.linalg.norm(compiled.error_rotvec(
+                self._q_tgt_prev, q0))) > 2.0 * self.c.slew_rate_radps * dt_s:
             self.limiter.reset(self.q_cmd, q0)
         if self._braking:  # last cycle's rate was capped: go on from where it takes us
-            self.limiter.reset(q_mul(q_from_rotvec(self.w_cmd * dt_s), self.q_cmd), q0,
-                               keep_speed=True)
+            self.limiter.reset(_advanced(self.q_cmd, self.w_cmd, dt_s), q0, keep_speed=True)
         self._q_tgt_prev = q0
         q, w, wdot = self.limiter.step(q0, w_tgt_eci, dt_s)
         sun = geometry(t_s)[2]
-        q_next = q_mul(q_from_rotvec(w * dt_s), q)  # where the limiter's step takes it
+        q_next = _advanced(q, w, dt_s)  # where the limiter's step takes it
         sliding = self.q_cmd is not None and self._inside(q_next, sun) and \
             not self._inside(self.q_cmd, sun, tol=1e-6)  # on the edge counts as outside
         if sliding:
@@ -218,7 +216,7 @@ class Guidance:
             lim = 1.05 * self.c.slew_accel_radps2 * dt_s
             n = float(np.linalg.norm(dw))
             if n > lim:
-                q = q_mul(q_from_rotvec(self.w_cmd * dt_s), self.q_cmd)
+                q = _advanced(self.q_cmd, self.w_cmd, dt_s)
                 w = self.w_cmd + dw * (lim / n)
                 wdot = (w - self.w_cmd) / dt_s
                 self.limiter.reset(q, q0, keep_speed=True)
@@ -231,6 +229,20 @@ class Guidance:
         self.q_cmd, self.w_cmd = q, w
         return GuidanceOutput(q, w, wdot, self.limiter.slewing or sliding,
                               excl or excl2 or sliding, self.alarm_since is not None)
+
+
+@njit(cache=True)
+def _rate_between(q0, q1, dt_s):
+    """The rate (ECI) that turns q0 into q1 in dt_s: ``q_rotate(q0, q_to_rotvec(q0* ⊗ q1)/dt)``
+    compiled (`bench.astro.compiled`: the same doubles as the quaternion module's chain)."""
+    return compiled.q_rotate(q0, compiled.error_rotvec(q0, q1) / dt_s)
+
+
+@njit(cache=True)
+def _advanced(q, w_eci_radps, dt_s):
+    """q turned by the ECI rate w over dt_s, ``q_from_rotvec(w dt) ⊗ q``, compiled (the same
+    doubles)."""
+    return compiled.q_mul(compiled.q_from_rotvec(w_eci_radps * dt_s), q)
 
 
 def predicted_albedo(boresight_eci: np.ndarray, r_eci_m: np.ndarray, sun_eci_unit: np.ndarray,

@@ -1,0 +1,50 @@
+"""The fine ADCS's compiled control law (`fine.wheel_and_rod_law`) against the chain of
+Python functions it replaced in `FineAdcs.control`, bit for bit.
+
+Reference: the quaternion PD law (`pd.pd_torque`, tested against the paper's Eqs 61-63 in
+tests/test_coarse_control.py), `fine.momentum_dump_dipole`, `bdot.saturate_per_axis` and
+`numpy.clip`, composed as `FineAdcs.control` composed them up to commit 06a61b7.
+"""
+
+import numpy as np
+import pytest
+
+from bench.astro.quaternion import q_conj, q_rotate
+from bench.astro.vector import cross3
+from bench.fsw.control.bdot import saturate_per_axis
+from bench.fsw.control.pd import pd_torque
+from bench.fsw.fine import momentum_dump_dipole, wheel_and_rod_law
+
+
+def reference_law(q_cmd, q, w, w_cmd, wdot_cmd, kp, kd, J, h_w, b_eci, dumping, gain, duty,
+                  m_res, m_max, tau_max):
+    ideal = pd_torque(q_cmd, q, w, w_cmd, kp, kd) + J @ q_rotate(q_conj(q), wdot_cmd)
+    u = ideal + cross3(w, J @ w + h_w)
+    b_body = q_rotate(q_conj(q), b_eci)
+    m_ff = -m_res / duty
+    m_dump = momentum_dump_dipole(h_w, b_body, gain) / duty if dumping else np.zeros(3)
+    dipole = saturate_per_axis(m_dump + m_ff, m_max)
+    tau_rods = cross3(dipole, b_body) * duty
+    tau_mag = tau_rods + cross3(m_res, b_body)
+    return ideal, np.clip(tau_mag - u, -tau_max, tau_max), dipole, tau_rods
+
+
+def unit(rng, n):
+    x = rng.normal(size=n)
+    return x / np.linalg.norm(x)
+
+
+@pytest.mark.parametrize("dumping", [False, True])
+def test_compiled_control_law_is_the_python_chain(dumping):
+    """2,000 random states, commands and fields, from within the wheels' limit to saturated
+    (wheel torque up to 10 mN m asked of 3 mN m wheels, dipoles beyond 10 A m²)."""
+    rng = np.random.default_rng(7 + dumping)
+    J = np.diag([4.0, 5.0, 3.0]) + 0.05 * np.ones((3, 3))
+    kp, kd = np.array([2e-3, 2.5e-3, 1.5e-3]), np.array([0.04, 0.05, 0.03])
+    for _ in range(1000):
+        args = (unit(rng, 4), unit(rng, 4), rng.normal(size=3) * 1e-2,
+                rng.normal(size=3) * 1e-3, rng.normal(size=3) * 1e-4, kp, kd, J,
+                rng.normal(size=3) * 0.05, rng.normal(size=3) * 3e-5, dumping, 5e-3, 0.6,
+                rng.normal(size=3) * 0.5, 10.0, 3e-3)
+        for got, want in zip(wheel_and_rod_law(*args), reference_law(*args), strict=True):
+            assert np.array_equal(got, want)
