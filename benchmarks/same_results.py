@@ -1,12 +1,13 @@
 """Bit-identity of a change: fly every scenario in scenarios/ to its end and save each run's
-record history and events, then compare two such sets.
+record history, events and check results, then compare two such sets.
 
 Run:  .venv/bin/python benchmarks/same_results.py save DIR        (in the tree to test)
       .venv/bin/python benchmarks/same_results.py compare DIR_A DIR_B
 
 To check a commit against an earlier one, save from a `git worktree` of the earlier commit
 (with that tree on PYTHONPATH) and from this tree, then compare. Prints, per scenario, the
-columns that differ (bitwise, NaN equal to NaN) and whether the event logs are equal.
+columns that differ (bitwise, NaN equal to NaN) and whether the event logs are equal; where
+they differ (a change of rounding), each check's value and status in both sets.
 """
 
 import argparse
@@ -32,7 +33,9 @@ def save(out: Path) -> None:
         cols = {k: a if a.dtype.kind in "fiub" else a.astype(str) for k, a in cols.items()}
         np.savez(out / f"{path.stem}.npz", **cols)
         (out / f"{path.stem}.json").write_text(json.dumps(
-            {"status": r.status, "events": [[str(x) for x in e] for e in r.events]}))
+            {"status": r.status, "events": [[str(x) for x in e] for e in r.events],
+             "checks": [[c.requirement, c.metric, c.value, c.unit, c.status]
+                        for c in r.checks]}))
         print(f"{path.stem:32s} {r.status:8s} {time.perf_counter() - t0:6.1f} s", flush=True)
 
 
@@ -48,11 +51,16 @@ def compare(a_dir: Path, b_dir: Path) -> bool:
         diff = sorted(set(a.files) ^ set(b.files)) + [
             k for k in sorted(set(a.files) & set(b.files))
             if not np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f")]
-        events = json.loads(fa.with_suffix(".json").read_text()) == \
-            json.loads(fb.with_suffix(".json").read_text())
+        ja, jb = (json.loads(f.with_suffix(".json").read_text()) for f in (fa, fb))
+        events = ja["events"] == jb["events"]
         same &= not diff and events
-        print(f"{fa.stem:32s} rows {a['t_s'].size:6d}  differing columns {diff or 'none'}  "
-              f"events {'equal' if events else 'DIFFER'}")
+        print(f"{fa.stem:32s} rows {a['t_s'].size:6d}  differing columns "
+              f"{len(diff) if len(diff) > 8 else diff or 'none'}  "
+              f"events {'equal' if events else 'DIFFER'}  status {ja['status']} {jb['status']}")
+        if diff or not events:
+            for ca, cb in zip(ja.get("checks", []), jb.get("checks", []), strict=False):
+                print(f"    {ca[0]:10s} {ca[1]:28s} {ca[2]!s:>24s} {cb[2]!s:>24s} {ca[3]:6s} "
+                      f"{ca[4]} {cb[4]}")
     return same
 
 

@@ -36,7 +36,6 @@ from bench.fsw.estimation.mag_mekf import (
     discretize,
     environment_torque,
     error_dynamics_matrix,
-    expm_taylor,
     linearization_noise,
     measurement_jacobian,
     nees,
@@ -292,22 +291,34 @@ def test_filter_covariance_propagation_matches_the_finite_difference_transition(
     assert np.linalg.norm(f.state.w_body_radps - w_ref) < 1e-9
 
 
-def test_taylor_exponential_matches_scipy_expm():
-    """`expm_taylor` against scipy's Padé expm (Al-Mohy & Higham 2009) on Van Loan blocks
-    of the filter at tumbling rates (10 deg/s) and sub-steps up to 10 s, and on a random
-    matrix of 1-norm ~8 that needs several squarings."""
+def test_discretization_matches_van_loan_with_scipy_expm():
+    """`discretize` (Taylor series of Φ and of the Lyapunov equation, scaling and squaring)
+    against Van Loan's block exponential (Van Loan 1978) taken with scipy's Padé expm
+    (Al-Mohy & Higham 2009): the 6-state filter at tumbling rates (10 deg/s) and the 12-state
+    fine filter (torque-bias and dipole-error columns), sub-steps 0.1-10 s (no squaring to
+    several), and a random F of 1-norm ~8."""
     rng = np.random.default_rng(3)
     cases = []
     for dt in (0.1, 1.0, 10.0):
         F = error_dynamics_matrix(np.radians([10.0, -7.0, 4.0]), INERTIA_FULL, H_WHEELS)
-        n = 6
-        M = np.zeros((12, 12))
-        M[:n, :n], M[:n, n:], M[n:, n:] = -F, np.diag([1e-12] * 3 + [1e-10] * 3), F.T
-        cases.append(M * dt)
-    cases.append(rng.normal(size=(6, 6)) * 1.5)
-    for A in cases:
-        ref = expm(A)
-        assert np.max(np.abs(expm_taylor(A) - ref)) < 1e-11 * max(1.0, np.max(np.abs(ref)))
+        cases.append((F, np.diag([1e-12] * 3 + [1e-10] * 3), dt))
+        F12 = error_dynamics_matrix(np.radians([0.06, -0.05, 0.02]), INERTIA_FULL, H_WHEELS,
+                                    b_body_T=np.array([2e-5, -1e-5, 3e-5]),
+                                    m_res_body_Am2=np.array([0.5, 0.5, 0.5]), n_state=12,
+                                    torque_slice=slice(6, 9), dipole_slice=slice(9, 12),
+                                    torque_bias_scale=1.1)
+        cases.append((F12, np.diag([0.0] * 3 + [1e-12] * 3 + [1e-16] * 3 + [0.0] * 3), dt))
+    cases.append((rng.normal(size=(6, 6)) * 1.5, np.diag(rng.uniform(0.1, 1.0, 6)), 1.0))
+    for F, Qc, dt in cases:
+        n = F.shape[0]
+        M = np.zeros((2 * n, 2 * n))
+        M[:n, :n], M[:n, n:], M[n:, n:] = -F, Qc, F.T
+        E = expm(M * dt)
+        Phi_ref = E[n:, n:].T
+        Qd_ref = Phi_ref @ E[:n, n:]
+        Phi, Qd = discretize(F, Qc, dt)
+        assert np.max(np.abs(Phi - Phi_ref)) < 1e-12 * np.max(np.abs(Phi_ref))
+        assert np.max(np.abs(Qd - 0.5 * (Qd_ref + Qd_ref.T))) < 1e-11 * np.max(np.abs(Qd_ref))
 
 
 def test_van_loan_noise_matches_the_closed_form_double_integrator():

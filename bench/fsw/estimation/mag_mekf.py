@@ -30,8 +30,9 @@ Departures from the printed paper (DESIGN §5; docs/estimation.md):
   (4,6) entry divides by J2 where it must divide by J1. The wheel momentum ``h_w`` is an
   input (zero in coarse mode). Tested by finite differences of the propagated state.
 - Eq. 51 (Φ ≈ I + A Δt) is replaced by ``Φ = exp(F Δt)`` over sub-steps of at most
-  ``max_substep_s``, with the discrete process noise from Van Loan's method (Van Loan 1978,
-  "Computing integrals involving the matrix exponential", IEEE TAC 23(3)).
+  ``max_substep_s``, with the discrete process noise ``Qd = ∫ Φ Qc Φᵀ``, the integral of
+  Van Loan's method (Van Loan 1978, "Computing integrals involving the matrix exponential",
+  IEEE TAC 23(3)), summed as the Taylor series of its Lyapunov equation (`discretize`).
 - Eq. 55 is replaced by the Joseph form ``P = (I − KH) P (I − KH)ᵀ + K R Kᵀ``.
 - Eq. 68: with ``dB/dt = −ω × B`` in body axes, ``ω⊥ = −(B × dB/dt)/|B|²`` (printed with
   ``B2 − B3`` and the opposite sign), after subtracting the model field's own rate of
@@ -63,11 +64,11 @@ import numpy as np
 
 from bench.astro.quaternion import q_conj, q_mul, q_normalize, q_rotate, q_to_rotvec
 from bench.fsw.estimation import mekf_kernels as kernels
-from bench.fsw.estimation.mekf_kernels import discretize, expm_taylor, skew
+from bench.fsw.estimation.mekf_kernels import discretize, skew
 
 __all__ = ["DEFAULT_RATE_NOISE", "MagMekf", "MagMekfConfig", "MagMekfState",
            "attitude_error_vector", "discretize", "environment_torque", "error_dynamics_matrix",
-           "expm_taylor", "linearization_noise", "measurement_jacobian", "nees",
+           "linearization_noise", "measurement_jacobian", "nees",
            "predicted_field_body", "propagate_rigid_body", "rate_from_two_field_samples",
            "reset_jacobian", "skew"]
 
@@ -488,9 +489,9 @@ class MagMekf:
         interval, both following the attitude; the torque bias (if estimated) is added,
         times ``torque_bias_scale`` (1, or a known shape of the torque the bias stands for:
         the fine ADCS's dynamic-pressure ratio for the aerodynamic torque).
-        The estimate is integrated by RK4 and P by Φ = exp(F dt) with Van Loan's Qd on
-        each sub-step of at most ``config.max_substep_s`` (paper Eqs 50-52, with the
-        fixed Eq. 60), F evaluated at the sub-step's mean rate.
+        The estimate is integrated by RK4 and P by Φ = exp(F dt) with Van Loan's Qd (its
+        integral, `discretize`) on each sub-step of at most ``config.max_substep_s`` (paper
+        Eqs 50-52, with the fixed Eq. 60), F evaluated at the sub-step's mean rate.
         """
         s = self._require_state()
         dt = float(t_s) - s.t_s

@@ -3,10 +3,12 @@
 The filter of `mag_mekf` (coarse and fine ADCS) propagates to every measurement: the fine
 ADCS five times a second to the star tracker's readings plus once at the cycle's end, each
 time an RK4 step of the gyrostat with the attitude-dependent torques at every stage, the
-error-dynamics matrix F, Van Loan's 2n x 2n block exponential and P = Φ P Φᵀ + Qd. In numpy
+error-dynamics matrix F, Φ = exp(F dt) with the process noise's integral Qd, and
+P = Φ P Φᵀ + Qd. In numpy
 on these small matrices that cost ~0.4 ms a call, nearly all of it per-call overhead; compiled
 it is a few tens of µs. The mathematics is the one `mag_mekf` documents (Markley & Crassidis
-2014 §6.2.4; Eq. 60 corrected, DESIGN §5; Van Loan 1978; Moler & Van Loan 2003, method 3);
+2014 §6.2.4; Eq. 60 corrected, DESIGN §5; Van Loan 1978; Moler & Van Loan 2003, method 3;
+Gelb 1974 §4.4);
 `mag_mekf`'s public functions are thin wrappers over these kernels.
 
 Optional inputs (position, field, residual dipole, the torque-bias and dipole-error states)
@@ -45,44 +47,99 @@ def skew(v):
 
 
 @njit(cache=True)
+def _rotate_conj(q, v):
+    """``q* ⊗ v ⊗ q`` (`q_rotate` by the conjugate: ECI to body) as three floats."""
+    w, ux, uy, uz = q[0], -q[1], -q[2], -q[3]
+    vx, vy, vz = v[0], v[1], v[2]
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    return (vx + w * tx + (uy * tz - uz * ty), vy + w * ty + (uz * tx - ux * tz),
+            vz + w * tz + (ux * ty - uy * tx))
+
+
+@njit(cache=True)
+def _mv(A, x0, x1, x2):
+    """A x for a 3 x 3 A, as three floats."""
+    return (A[0, 0] * x0 + A[0, 1] * x1 + A[0, 2] * x2,
+            A[1, 0] * x0 + A[1, 1] * x1 + A[1, 2] * x2,
+            A[2, 0] * x0 + A[2, 1] * x1 + A[2, 2] * x2)
+
+
+@njit(cache=True)
+def _m3(A, B):
+    """A B for 3 x 3 matrices, in loops (a BLAS call costs more than the product)."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return C
+
+
+@njit(cache=True)
+def _environment_torque(q_eci_body, J, r_eci_m, b_eci_T, m_res_body_Am2, use_gravity,
+                        use_dipole):
+    """`environment_torque` as three floats."""
+    tx = ty = tz = 0.0
+    if use_gravity:
+        rx, ry, rz = _rotate_conj(q_eci_body, r_eci_m)
+        jx, jy, jz = _mv(J, rx, ry, rz)
+        k = 3.0 * MU_EARTH_M3PS2 / (rx * rx + ry * ry + rz * rz) ** 2.5
+        tx, ty, tz = k * (ry * jz - rz * jy), k * (rz * jx - rx * jz), k * (rx * jy - ry * jx)
+    if use_dipole:
+        bx, by, bz = _rotate_conj(q_eci_body, b_eci_T)
+        mx, my, mz = m_res_body_Am2[0], m_res_body_Am2[1], m_res_body_Am2[2]
+        tx, ty, tz = tx + (my * bz - mz * by), ty + (mz * bx - mx * bz), tz + (mx * by - my * bx)
+    return tx, ty, tz
+
+
+@njit(cache=True)
 def environment_torque(q_eci_body, J, r_eci_m, b_eci_T, m_res_body_Am2, use_gravity,
                        use_dipole):
     """Gravity gradient ``3μ/r⁵ r_b × J r_b`` (paper Eq. 5; ``use_gravity``) plus the
     residual-dipole torque ``m × b_b`` (``use_dipole``), body axes, N m."""
-    tau = np.zeros(3)
-    qc = _conj(q_eci_body)
-    if use_gravity:
-        r = _rotate(qc, r_eci_m)
-        tau += 3.0 * MU_EARTH_M3PS2 / (r @ r) ** 2.5 * _cross(r, J @ r)
-    if use_dipole:
-        tau += _cross(m_res_body_Am2, _rotate(qc, b_eci_T))
-    return tau
+    return np.array(_environment_torque(q_eci_body, J, r_eci_m, b_eci_T, m_res_body_Am2,
+                                        use_gravity, use_dipole))
 
 
 @njit(cache=True)
-def _derivative(q, w, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole):
-    # q̇ = ½ q ⊗ [0, ω];  J ω̇ = −ω × (J ω + h_w) + τ (+ the attitude-dependent torques)
-    qdot = 0.5 * _mul(q, np.array([0.0, w[0], w[1], w[2]]))
+def _derivative(x, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole, out):
+    """x = [q, ω] (7): ``q̇ = ½ q ⊗ [0, ω]``, ``J ω̇ = −ω × (J ω + h_w) + τ`` (+ the
+    attitude-dependent torques) into out (7), scalar code (no temporaries)."""
+    q0, q1, q2, q3 = x[0], x[1], x[2], x[3]
+    w0, w1, w2 = x[4], x[5], x[6]
+    out[0] = 0.5 * (-q1 * w0 - q2 * w1 - q3 * w2)
+    out[1] = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
+    out[2] = 0.5 * (q0 * w1 - q1 * w2 + q3 * w0)
+    out[3] = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
+    tx, ty, tz = tau[0], tau[1], tau[2]
     if use_gravity or use_dipole:
-        tau = tau + environment_torque(q, J, r_eci, b_eci, m_res, use_gravity, use_dipole)
-    wdot = Jinv @ (tau - _cross(w, J @ w + h))
-    return qdot, wdot
+        ex, ey, ez = _environment_torque(x[0:4], J, r_eci, b_eci, m_res, use_gravity,
+                                         use_dipole)
+        tx, ty, tz = tx + ex, ty + ey, tz + ez
+    lx, ly, lz = _mv(J, w0, w1, w2)
+    lx, ly, lz = lx + h[0], ly + h[1], lz + h[2]
+    out[4], out[5], out[6] = _mv(Jinv, tx - (w1 * lz - w2 * ly), ty - (w2 * lx - w0 * lz),
+                                 tz - (w0 * ly - w1 * lx))
 
 
 @njit(cache=True)
 def rk4_step(q, w, dt, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole):
     """One RK4 step of ``q̇ = ½ q ⊗ [0, ω]``, ``J ω̇ = −ω × (J ω + h_w) + τ + τ_env(q)``
     (torque, wheel momentum, position and field held); the quaternion renormalised."""
-    k1q, k1w = _derivative(q, w, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole)
-    k2q, k2w = _derivative(q + 0.5 * dt * k1q, w + 0.5 * dt * k1w, J, Jinv, tau, h, r_eci,
-                           b_eci, m_res, use_gravity, use_dipole)
-    k3q, k3w = _derivative(q + 0.5 * dt * k2q, w + 0.5 * dt * k2w, J, Jinv, tau, h, r_eci,
-                           b_eci, m_res, use_gravity, use_dipole)
-    k4q, k4w = _derivative(q + dt * k3q, w + dt * k3w, J, Jinv, tau, h, r_eci, b_eci, m_res,
-                           use_gravity, use_dipole)
-    q = q + dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-    w = w + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
-    return _normalize(q), w
+    x0 = np.empty(7)
+    x0[0:4] = q
+    x0[4:7] = w
+    k = np.empty((4, 7))
+    x = np.empty(7)
+    _derivative(x0, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole, k[0])
+    for stage in range(1, 4):
+        c = dt if stage == 3 else 0.5 * dt
+        for i in range(7):
+            x[i] = x0[i] + c * k[stage - 1, i]
+        _derivative(x, J, Jinv, tau, h, r_eci, b_eci, m_res, use_gravity, use_dipole,
+                    k[stage])
+    for i in range(7):
+        x[i] = x0[i] + dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+    return _normalize(x[0:4]), x[4:7].copy()
 
 
 @njit(cache=True)
@@ -99,57 +156,62 @@ def error_dynamics(w, J, h, Jinv, r_body_m, b_body_T, m_res_body_Am2, use_gravit
     F[0:3, 0:3] = -W
     for i in range(3):
         F[i, 3 + i] = 1.0
-    F[3:6, 3:6] = Jinv @ (skew(J @ w + h) - W @ J)
+    lx, ly, lz = _mv(J, w[0], w[1], w[2])
+    F[3:6, 3:6] = _m3(Jinv, skew(np.array([lx + h[0], ly + h[1], lz + h[2]])) - _m3(W, J))
     dtau = np.zeros((3, 3))
     if use_gravity:
         r = r_body_m
-        k = 3.0 * MU_EARTH_M3PS2 / (r @ r) ** 2.5
+        k = 3.0 * MU_EARTH_M3PS2 / (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) ** 2.5
         R = skew(r)
-        dtau += k * (R @ J - skew(J @ r)) @ R
+        dtau += k * _m3(_m3(R, J) - skew(np.array(_mv(J, r[0], r[1], r[2]))), R)
     if use_dipole:
-        dtau += skew(m_res_body_Am2) @ skew(b_body_T)
-    F[3:6, 0:3] = Jinv @ dtau
+        dtau += _m3(skew(m_res_body_Am2), skew(b_body_T))
+    F[3:6, 0:3] = _m3(Jinv, dtau)
     if torque_col >= 0:
         F[3:6, torque_col:torque_col + 3] = Jinv * torque_bias_scale
     if dipole_col >= 0 and use_field:  # τ = m × b: ∂τ/∂m = −[b×]
-        F[3:6, dipole_col:dipole_col + 3] = -Jinv @ skew(b_body_T)
+        F[3:6, dipole_col:dipole_col + 3] = -_m3(Jinv, skew(b_body_T))
     return F
 
 
 @njit(cache=True)
-def expm_taylor(A, order=10):
-    """Matrix exponential by scaling and squaring a truncated Taylor series.
+def discretize(F, Qc, dt_s, order=12):
+    """Φ = expm(F dt) and Qd = ∫₀^dt Φ(s) Qc Φ(s)ᵀ ds (F held constant; the integral Van
+    Loan's 2n x 2n block exponential gives, Van Loan 1978), symmetrised.
 
-    A is scaled by 2^-s so that its 1-norm is ≤ 1/2, the series is summed to ``order``
-    (truncation ≤ 0.5^11/11! ≈ 1e-11 relative), then squared s times (Moler & Van Loan
-    2003, "Nineteen dubious ways to compute the exponential of a matrix", method 3).
-    Accurate to ~1e-12 against scipy's ``expm`` for the filter's matrices (tested).
-    """
-    norm = np.max(np.sum(np.abs(A), axis=0))
-    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
-    X = A / (2.0 ** s)
-    E = np.eye(A.shape[0]) + X
-    term = X
-    for k in range(2, order + 1):
-        term = term @ X / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
-@njit(cache=True)
-def discretize(F, Qc, dt_s):
-    """Φ = expm(F dt) and Qd = ∫₀^dt Φ(s) Qc Φ(s)ᵀ ds by Van Loan's method (F held constant):
-    with ``M = [[−F, Qc], [0, Fᵀ]] dt``, ``Φ = (e^M)₂₂ᵀ`` and ``Qd = Φ (e^M)₁₂``, symmetrised."""
+    Both as Taylor series with scaling and squaring (Moler & Van Loan 2003, method 3): with
+    h = dt/2^s so that ‖F h‖₁ ≤ 1/4, ``Φ(h) = Σ Uₖ``, ``Uₖ = Uₖ₋₁ F h / k``, and Qd(h) the
+    series of the Lyapunov equation ``Q̇ = F Q + Q Fᵀ + Qc``, Q(0) = 0 (Gelb 1974 §4.4):
+    ``Qd(h) = Σₖ≥₁ Yₖ``, ``Y₁ = Qc h``, ``Yₖ = (F h Yₖ₋₁ + (F h Yₖ₋₁)ᵀ) / k`` (each term
+    symmetric), to ``order`` terms (truncation ≤ 0.5^12/13! ≈ 4e-14 relative); then s times
+    ``Qd(2h) = Qd(h) + Φ(h) Qd(h) Φ(h)ᵀ``, ``Φ(2h) = Φ(h)²``. Since F h commutes with its
+    powers, ``Uₖ₋₁ F h = F h Uₖ₋₁`` and one n x 2n product a term, ``F h [Yₖ₋₁, Uₖ₋₁]``,
+    gives both series, where the block exponential takes a 2n x 2n by 2n x 2n one."""
     n = F.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -F
-    M[:n, n:] = Qc
-    M[n:, n:] = F.T
-    E = expm_taylor(M * dt_s)
-    Phi = np.ascontiguousarray(E[n:, n:].T)
-    Qd = Phi @ np.ascontiguousarray(E[:n, n:])
+    X = F * dt_s
+    norm = np.max(np.sum(np.abs(X), axis=0))
+    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
+    X = X / (2.0 ** s)
+    YU = np.empty((n, 2 * n))  # [Yₖ, Uₖ]: X Uₖ₋₁ = Uₖ₋₁ X, so one product gives both
+    YU[:, :n] = Qc * (dt_s / (2.0 ** s))
+    YU[:, n:] = X
+    Qd = YU[:, :n].copy()
+    Phi = np.eye(n) + X
+    Z = np.empty((n, 2 * n))
+    for k in range(2, order + 1):
+        np.dot(X, YU, Z)
+        inv_k = 1.0 / k
+        for i in range(n):
+            for j in range(n):
+                y = (Z[i, j] + Z[j, i]) * inv_k
+                u = Z[i, n + j] * inv_k
+                YU[i, j] = y
+                YU[i, n + j] = u
+                Qd[i, j] += y
+                Phi[i, j] += u
+    for _ in range(s):
+        Qd = Qd + Phi @ Qd @ np.ascontiguousarray(Phi.T)
+        Phi = Phi @ Phi
     return Phi, 0.5 * (Qd + Qd.T)
 
 
@@ -162,7 +224,7 @@ def propagate(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m, b_eci_
     residual dipole plus its estimated error (dipole-error states at ``dipole_col``), then on
     each of ``ceil(dt/max_substep)`` equal sub-steps, RK4 of the estimate (`rk4_step`), F at
     the sub-step's mean rate with the position and field rotated by the sub-step's initial
-    attitude (`error_dynamics`), Φ and Qd by Van Loan (`discretize`), ``P ← Φ P Φᵀ + Qd``.
+    attitude (`error_dynamics`), Φ and Qd (`discretize`), ``P ← Φ P Φᵀ + Qd``.
     Returns (q, w, P symmetrised)."""
     if torque_col >= 0:
         tau = tau + torque_bias_scale * torque_bias
