@@ -61,7 +61,7 @@ from bench.hardware import (
     dipole_field_T,
     rod_geometry_from_model,
 )
-from bench.hardware.common import ARCSEC_RAD, DEG_RAD, RPM_RADPS, angle_between
+from bench.hardware.common import ARCSEC_RAD, DEG_RAD, NORMAL_BLOCK, RPM_RADPS, angle_between
 from bench.hardware.gps import CHI3_P95
 from bench.hardware.magnetometer import MU0_OVER_4PI, rod_field_body_T
 
@@ -661,6 +661,19 @@ def test_latency_delivers_each_message_when_due_with_its_time_tag():
     gps.sample(gps_truth(101.0))
     gps.sample(gps_truth(101.1))
     assert gps.poll(102.0).t_s == pytest.approx(101.1)
+
+
+def test_noise_drawn_ahead_is_the_generator_s_stream():
+    """`SensorModel._normals` hands out the numbers successive ``rng.standard_normal(n)``
+    calls give, across its blocks (numpy's own stream is the reference), read-only; a model
+    that changed its size would shift the stream, so it raises."""
+    sensor = WheelTach(WheelTachConfig(), np.random.default_rng(5))
+    ref = np.random.default_rng(5)
+    for _ in range(3 * NORMAL_BLOCK + 7):
+        row = sensor._normals(3)
+        assert np.array_equal(row, ref.standard_normal(3)) and not row.flags.writeable
+    with pytest.raises(ValueError, match="one size"):
+        sensor._normals(2)
 
 
 @pytest.mark.parametrize("name", SENSORS)

@@ -25,7 +25,8 @@ Fault hooks (``inject_fault(kind, **params)``, for scripted scenario events):
 - ``"clear"``: removes every fault.
 
 Noise is drawn at every sample whatever the faults, so a faulted run and a nominal run with
-the same seed share their noise after the fault is cleared.
+the same seed share their noise after the fault is cleared. Each model draws the same number
+of standard normals at every sample (`SensorModel._normals`), from blocks drawn ahead.
 """
 
 import math
@@ -44,6 +45,8 @@ from bench.sim import names
 
 # Two instants closer than this are the same instant (the loop's clock is integer ns).
 TIME_TOL_S = 1e-9
+
+NORMAL_BLOCK = 256  # samples of noise drawn at a time (`SensorModel._normals`)
 
 ARCSEC_RAD = math.pi / (180.0 * 3600.0)
 DEG_RAD = math.pi / 180.0
@@ -222,6 +225,8 @@ class SensorModel:
         self._last_message = None
         self._bias_jump = np.zeros(self.BIAS_SHAPE) if self.BIAS_SHAPE is not None else 0.0
         self._record: SampleRecord | None = None
+        self._normal_block = np.empty((0, 0))
+        self._normal_next = 0
 
     @property
     def period_s(self) -> float:
@@ -292,6 +297,25 @@ class SensorModel:
         return out
 
     # ---- hooks for subclasses ------------------------------------------------------------
+
+    def _normals(self, n: int) -> np.ndarray:
+        """The next n standard normals of the sensor's stream (a read-only row): the same
+        numbers in the same order as ``rng.standard_normal(n)`` at each call — numpy fills
+        an array element by element from the bit generator — drawn NORMAL_BLOCK samples at a
+        time (a draw costs 0.6 µs, a row 0.2 µs). A model draws one size throughout."""
+        block = self._normal_block
+        if self._normal_next >= block.shape[0]:
+            if block.size and block.shape[1] != n:
+                raise ValueError(f"{type(self).__name__} drew {block.shape[1]} normals a "
+                                 f"sample, now {n}: one size throughout")
+            block = self._normal_block = self.rng.standard_normal((NORMAL_BLOCK, n))
+            block.flags.writeable = False
+            self._normal_next = 0
+        elif block.shape[1] != n:
+            raise ValueError(f"{type(self).__name__} drew {block.shape[1]} normals a sample, "
+                             f"now {n}: one size throughout")
+        self._normal_next += 1
+        return block[self._normal_next - 1]
 
     def _fault_params(self, kind: FaultKind) -> set[str]:
         return {"bias"} if kind is FaultKind.BIAS_JUMP else set()

@@ -92,7 +92,7 @@ class Gps(SensorModel):
 
     def _errors(self, t_s: float) -> np.ndarray:
         c = self.config
-        w = self.rng.standard_normal(6)
+        w = self._normals(6)
         if c.correlation_time_s <= 0.0 or self._e is None:
             e = self._sigma * w
         else:

@@ -198,7 +198,7 @@ class Magnetometer(SensorModel):
             else _NO_MOMENT, g.rod_pos_body_m, g.rod_axis_body, g.magnetometer_pos_body_m,
             self._C, self._coupled, c.rod_contamination, self._M, self._bias, self._bias_jump)
         if c.noise_T > 0.0:
-            b = b + c.noise_T * self.rng.standard_normal(3)
+            b = b + c.noise_T * self._normals(3)
         b, saturated = _digitised(b, c.range_T, c.adc_bits, c.lsb_T)
         msg = MagnetometerReading(t_s=truth.t_s, b_sensor_T=b, valid=True)
         return msg, {"b_sensor_T": b_true, "earth_b_sensor_T": earth,

@@ -164,7 +164,7 @@ class StarTracker(SensorModel):
         q_true_nominal, q_actual, *geometry = _views(
             truth.q_eci_body, self.q_body_sensor, self._q_body_actual, truth.w_body_radps,
             truth.r_eci_m, truth.sun_eci_m)
-        noise = self._sigma * self.rng.standard_normal(3)
+        noise = self._sigma * self._normals(3)
         status = self._status(truth, geometry)
         truth_values = {"q_eci_sensor": q_true_nominal}
         if status is not Status.OK:

@@ -109,7 +109,7 @@ class SunSensor(SensorModel):
         theta = angle_between(n_eci, truth.sun_eci_m - truth.r_eci_m)
         direct = truth.sunlit * math.cos(theta) if theta <= c.fov_half_angle_rad else 0.0
         albedo = self.albedo_term(truth, n_eci)
-        noise = c.noise * float(self.rng.standard_normal()) if c.noise > 0.0 else 0.0
+        noise = c.noise * float(self._normals(1)[0]) if c.noise > 0.0 else 0.0
         out = c.scale_factor * (direct + albedo) + c.bias + float(self._bias_jump) + noise
         out = min(max(out, 0.0), c.max_output)
         if c.adc_bits:

@@ -88,7 +88,7 @@ class TargetLos(SensorModel):
 
     def _measure(self, truth: Truth):
         c = self.config
-        n12 = self.rng.standard_normal(2)
+        n12 = self._normals(2)
         if truth.r_cubesat_eci_m is None:
             return self._invalid(TargetLosReading(truth.t_s, np.zeros(3), False)), \
                 {"u_body": np.full(3, np.nan), "range_m": math.nan}, Status.NO_TARGET

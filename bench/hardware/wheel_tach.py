@@ -50,7 +50,7 @@ class WheelTach(SensorModel):
         jump = self._bias_jump
         jumps = jump if isinstance(jump, np.ndarray) else self._scalar_jumps(w.shape[0],
                                                                              float(jump))
-        noise = self.rng.standard_normal(w.shape[0]) if c.noise_radps > 0.0 else w
+        noise = self._normals(w.shape[0]) if c.noise_radps > 0.0 else w
         meas = _reading(w, c.bias_radps, jumps, c.noise_radps, noise, c.quantum_radps)
         return WheelTachReading(truth.t_s, meas), {"speed_radps": w}, Status.OK
 
