@@ -7,6 +7,7 @@ correction of bench/fsw/estimation/mag_mekf.py as of commit 95b8806, kept verbat
 correctness (finite differences, scipy's expm, closed forms) is tests/test_mag_mekf.py's.
 """
 
+import copy
 import math
 
 import numpy as np
@@ -219,6 +220,36 @@ def test_propagate_equals_the_numpy_implementation(name, seed):
         assert rel_err(s.w_body_radps, w_ref) < 1e-12
         assert rel_err(s.P, P_ref) < 1e-12
         assert s.t_s == 10.0 + dt
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+@pytest.mark.parametrize("seed", range(3))
+def test_propagate_and_update_attitude_is_the_two_calls(name, seed):
+    """`MagMekf.propagate_and_update_attitude` (one compiled call) leaves the state the two
+    calls it stands for leave, bit for bit: applied (the measurement near the estimate) and
+    gated out (90 deg off), with and without position and field, and already at t."""
+    rng = np.random.default_rng(300 + seed)
+    R = np.diag([1e-9, 2e-9, 3e-8])
+    for dt, with_env, off in ((0.2, True, 1e-4), (2.7, False, 1e-4), (0.2, True, 1.5),
+                              (0.0, True, 1e-4)):
+        f1 = random_filter(rng, CONFIGS[name])
+        if off > 1.0:
+            f1.state.P = f1.state.P * 1e-6  # confident: the 86 deg error is gated out
+        f2 = MagMekf(f1.config, J_FULL)
+        f2.state = copy.deepcopy(f1.state)
+        tau, h = rng.normal(scale=1e-4, size=3), rng.normal(scale=0.05, size=3)
+        env = {"r_eci_m": 6.9e6 * q_normalize(rng.normal(size=3)),
+               "b_eci_T": 4e-5 * q_normalize(rng.normal(size=3)),
+               "torque_bias_scale": 1.1} if with_env else {}
+        q_meas = q_mul(f1.state.q_eci_body, q_from_rotvec(rng.normal(scale=off, size=3)))
+        f1.propagate(10.0 + dt, tau, h, **env)
+        nu1 = f1.update_attitude(10.0 + dt, q_meas, R)
+        nu2 = f2.propagate_and_update_attitude(10.0 + dt, q_meas, R, tau, h, **env)
+        assert np.array_equal(nu1, nu2)
+        for field in ("t_s", "q_eci_body", "w_body_radps", "P", "torque_bias_Nm",
+                      "dipole_error_Am2", "mag_bias_T", "nis", "n_rejected", "recent_nis"):
+            assert np.array_equal(getattr(f1.state, field), getattr(f2.state, field)), field
+        assert f1.state.n_rejected == (off > 1.0)
 
 
 @pytest.mark.parametrize("seed", range(4))

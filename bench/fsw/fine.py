@@ -246,8 +246,7 @@ class FineAdcs:
             if self.mekf.state is None:
                 self.mekf.initialize(q_meas, np.zeros(3), st.t_s)  # rate unknown: 0.5 deg/s
                 continue
-            self._propagate(st.t_s)
-            self.mekf.update_attitude(st.t_s, q_meas, self.R_st_body)
+            self._propagate(st.t_s, q_meas)
         if self.mekf.state is not None:
             self._propagate(t)
         for m in meas.sun_sensor:
@@ -278,15 +277,19 @@ class FineAdcs:
                                R_lvlh_body @ self.p_imager_body, _mean_motion(r, v),
                                extra_sigma_rad=sigma_att)
 
-    def _propagate(self, t: float) -> None:
+    def _propagate(self, t: float, q_meas: np.ndarray | None = None) -> None:
+        """The filter propagated to t, then (q_meas: a tracker attitude at t, body) updated."""
         if self.mekf.state is None:
             return
-        if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
-            self.mekf.propagate(t, self.torque_est, self.h_w)
-            return
-        r, b, scale = self._position_and_field(t)
-        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b,
-                            torque_bias_scale=scale)
+        env = {}
+        if self.nav.initialised:  # (a tracker before the first GPS fix: no position yet)
+            r, b, scale = self._position_and_field(t)
+            env = {"r_eci_m": r, "b_eci_T": b, "torque_bias_scale": scale}
+        if q_meas is None:
+            self.mekf.propagate(t, self.torque_est, self.h_w, **env)
+        else:
+            self.mekf.propagate_and_update_attitude(t, q_meas, self.R_st_body, self.torque_est,
+                                                    self.h_w, **env)
 
     def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Onboard position and model field at t for the filter's torque models, interpolated

@@ -494,25 +494,51 @@ class MagMekf:
         Eqs 50-52, with the fixed Eq. 60), F evaluated at the sub-step's mean rate.
         """
         s = self._require_state()
+        args = self._propagation(s, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m, b_eci_T,
+                                 torque_bias_scale)
+        if args is not None:
+            s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(*args)
+            s.t_s = float(t_s)
+        return s
+
+    def propagate_and_update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,
+                                      R_body_rad2: np.ndarray,
+                                      torque_body_Nm: np.ndarray | None = None,
+                                      h_wheels_body_Nms: np.ndarray | None = None, *,
+                                      r_eci_m: np.ndarray | None = None,
+                                      b_eci_T: np.ndarray | None = None,
+                                      torque_bias_scale: float = 1.0) -> np.ndarray:
+        """`propagate` to t_s, then `update_attitude` with a measurement time-tagged t_s, in
+        one compiled call (`mekf_kernels.propagate_and_attitude_update`); returns the
+        innovation."""
+        s = self._require_state()
+        args = self._propagation(s, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m, b_eci_T,
+                                 torque_bias_scale)
+        if args is None:
+            return self.update_attitude(t_s, q_meas_eci_body, R_body_rad2)
+        s.t_s = float(t_s)
+        return self._take_attitude_update(s, kernels.propagate_and_attitude_update(
+            *args, *self._attitude_update_args(s, q_meas_eci_body, R_body_rad2)))
+
+    def _propagation(self, s: MagMekfState, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m,
+                     b_eci_T, torque_bias_scale) -> tuple | None:
+        """`kernels.propagate`'s arguments from s to t_s (`propagate`), None if s is there."""
         dt = float(t_s) - s.t_s
         if dt < -1e-9:
             raise ValueError(f"cannot propagate backwards from t = {s.t_s} s to {t_s} s")
         if dt <= 1e-9:
-            return s
+            return None
         c = self.config
         tau = _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
         h = _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
         ts_, ds_ = c.torque_slice, c.dipole_slice
         with_dipole = self._m_res is not None or ds_ is not None
-        s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(
-            s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
-            self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(self._m_res),
-            s.torque_bias_Nm, s.dipole_error_Am2, r_eci_m is not None, b_eci_T is not None,
-            b_eci_T is not None and with_dipole,
-            -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
-            float(torque_bias_scale))
-        s.t_s = float(t_s)
-        return s
+        return (s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
+                self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(self._m_res),
+                s.torque_bias_Nm, s.dipole_error_Am2, r_eci_m is not None, b_eci_T is not None,
+                b_eci_T is not None and with_dipole,
+                -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
+                float(torque_bias_scale))
 
     def update_mag(self, t_s: float, b_meas_body_T: np.ndarray,
                    b_model_eci_T: np.ndarray, *, score: bool = True) -> np.ndarray:
@@ -566,15 +592,24 @@ class MagMekf:
         if abs(float(t_s) - s.t_s) > 1e-6:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
-        nu, nis, applied, _, q, w, P, extra = kernels.attitude_update(
-            s.q_eci_body, s.w_body_radps, s.P, np.asarray(q_meas_eci_body, dtype=float),
-            np.asarray(R_body_rad2, dtype=float), self.config.gate_nis,
-            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols)
+        return self._take_attitude_update(s, kernels.attitude_update(
+            s.q_eci_body, s.w_body_radps, s.P,
+            *self._attitude_update_args(s, q_meas_eci_body, R_body_rad2)))
+
+    def _attitude_update_args(self, s: MagMekfState, q_meas_eci_body, R_body_rad2) -> tuple:
+        """`kernels.attitude_update`'s arguments after the state's q, ω, P."""
+        return (np.asarray(q_meas_eci_body, dtype=float), np.asarray(R_body_rad2, dtype=float),
+                self.config.gate_nis, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
+                self._extra_cols)
+
+    def _take_attitude_update(self, s: MagMekfState, result: tuple) -> np.ndarray:
+        """Store `kernels.attitude_update`'s result in s (not applied: its q, ω, P and extra
+        states are the ones it was given); the innovation."""
+        nu, nis, applied, _, q, w, P, extra = result
         s.innovation, s.nis = nu, nis
-        if applied:
-            s.q_eci_body, s.w_body_radps, s.P = q, w, P
-            s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
-        else:  # an outlier: not applied
+        s.q_eci_body, s.w_body_radps, s.P = q, w, P
+        s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
+        if not applied:  # an outlier: not applied
             s.n_rejected += 1
         self._guard(nis)
         return nu.copy()

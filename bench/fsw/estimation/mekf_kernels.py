@@ -307,6 +307,22 @@ def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, g
 
 
 @njit(cache=True)
+def propagate_and_attitude_update(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m,
+                                  b_eci_T, m_res_body_Am2, torque_bias, dipole_error,
+                                  use_gravity, use_field, use_dipole, torque_col, dipole_col,
+                                  torque_bias_scale, q_meas_eci_body, R_body_rad2, gate_nis,
+                                  extra_states, extra_cols):
+    """`propagate` (its arguments first), then `attitude_update` of the propagated state with
+    the measurement (the rest): one call for a star-tracker reading. Returns
+    `attitude_update`'s tuple; not applied, its q, w, P are the propagated ones."""
+    q, w, P = propagate(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m, b_eci_T,
+                        m_res_body_Am2, torque_bias, dipole_error, use_gravity, use_field,
+                        use_dipole, torque_col, dipole_col, torque_bias_scale)
+    return attitude_update(q, w, P, q_meas_eci_body, R_body_rad2, gate_nis, extra_states,
+                           extra_cols)
+
+
+@njit(cache=True)
 def add_extra_states(extra_states, extra_cols, dx):
     """The torque-bias, dipole-error and magnetometer-bias estimates (a tuple of three
     3-vectors) after an applied correction: each plus its share of dx, from its column in
