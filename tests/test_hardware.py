@@ -61,7 +61,14 @@ from bench.hardware import (
     dipole_field_T,
     rod_geometry_from_model,
 )
-from bench.hardware.common import ARCSEC_RAD, DEG_RAD, NORMAL_BLOCK, RPM_RADPS, angle_between
+from bench.hardware.common import (
+    ARCSEC_RAD,
+    DEG_RAD,
+    NORMAL_BLOCK,
+    RPM_RADPS,
+    DelayLine,
+    angle_between,
+)
 from bench.hardware.gps import CHI3_P95
 from bench.hardware.magnetometer import MU0_OVER_4PI, rod_field_body_T
 
@@ -661,6 +668,18 @@ def test_latency_delivers_each_message_when_due_with_its_time_tag():
     gps.sample(gps_truth(101.0))
     gps.sample(gps_truth(101.1))
     assert gps.poll(102.0).t_s == pytest.approx(101.1)
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.25])
+def test_delay_line_deliver_is_push_then_pop(latency):
+    """`DelayLine.deliver` (with its no-latency shortcut) against push-then-pop, on a run of
+    messages and gaps (None) at 10 Hz, and a late sample after an early one."""
+    a, b = DelayLine(latency), DelayLine(latency)
+    for k, msg in enumerate([1, None, 2, 3, None, None, 4] * 3 + [5]):
+        t = 0.1 * k if k < 21 else 0.5
+        if msg is not None:
+            b.push(t, msg)
+        assert a.deliver(t, msg) == b.pop(t)
 
 
 def test_noise_drawn_ahead_is_the_generator_s_stream():

@@ -201,6 +201,15 @@ class DelayLine:
             newest = self._queue.popleft()[1]
         return newest
 
+    def deliver(self, t_s: float, message: Any) -> Any:
+        """`push` (a message, or None for none) then `pop` at t_s; with no latency and nothing
+        in flight that is the message itself."""
+        if self.latency_s == 0.0 and not self._queue:
+            return message
+        if message is not None:
+            self.push(t_s, message)
+        return self.pop(t_s)
+
     def clear(self) -> None:
         self._queue.clear()
 
@@ -224,7 +233,7 @@ class SensorModel:
         self._frozen = None
         self._last_message = None
         self._bias_jump = np.zeros(self.BIAS_SHAPE) if self.BIAS_SHAPE is not None else 0.0
-        self._record: SampleRecord | None = None
+        self._sample: tuple | None = None  # the last SampleRecord's fields
         self._normal_block = np.empty((0, 0))
         self._normal_next = 0
 
@@ -244,11 +253,9 @@ class SensorModel:
                 self._frozen = message
             message = None if self._frozen is None else replace(self._frozen, t_s=truth.t_s)
             status = Status.STUCK
-        self._record = SampleRecord(truth.t_s, true_values, message, status)
-        if message is not None:
-            self._line.push(truth.t_s, message)
+        self._sample = (truth.t_s, true_values, message, status)
         self._last_message = message
-        return self._line.pop(truth.t_s)
+        return self._line.deliver(truth.t_s, message)
 
     def poll(self, t_s: float):
         """Deliver the newest message due at ``t_s`` without measuring (or None)."""
@@ -256,7 +263,7 @@ class SensorModel:
 
     def truth_and_measured(self) -> SampleRecord | None:
         """The last sample: true values, the message made (before latency), the status."""
-        return self._record
+        return None if self._sample is None else SampleRecord(*self._sample)
 
     def inject_fault(self, kind: str | FaultKind, **params) -> None:
         """Scripted fault: ``dropout``, ``stuck``, ``bias_jump`` (``bias=...``), ``clear``."""
