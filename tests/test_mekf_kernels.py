@@ -224,32 +224,59 @@ def test_propagate_equals_the_numpy_implementation(name, seed):
 
 @pytest.mark.parametrize("name", list(CONFIGS))
 @pytest.mark.parametrize("seed", range(3))
-def test_propagate_and_update_attitude_is_the_two_calls(name, seed):
-    """`MagMekf.propagate_and_update_attitude` (one compiled call) leaves the state the two
-    calls it stands for leave, bit for bit: applied (the measurement near the estimate) and
-    gated out (90 deg off), with and without position and field, and already at t."""
+def test_update_attitudes_is_the_calls_in_turn(name, seed):
+    """`MagMekf.update_attitudes` (one compiled call for a cycle's readings) leaves the state
+    that `propagate` and `update_attitude` in turn leave, bit for bit, with and without
+    position and field: readings at 5 Hz, the first at the estimate's own time, applied and
+    gated out, and a run of large innovations that trips the divergence guard mid-batch."""
     rng = np.random.default_rng(300 + seed)
     R = np.diag([1e-9, 2e-9, 3e-8])
-    for dt, with_env, off in ((0.2, True, 1e-4), (2.7, False, 1e-4), (0.2, True, 1.5),
-                              (0.0, True, 1e-4)):
+    resets = 0
+    for with_env, offsets in ((True, [1e-6] * 5), (False, [1e-6, 1.5, 1e-6, 1e-6]),
+                              (True, [1e-6, 1.5] + [3e-4] * 7)):
         f1 = random_filter(rng, CONFIGS[name])
-        if off > 1.0:
-            f1.state.P = f1.state.P * 1e-6  # confident: the 86 deg error is gated out
+        # at rest and confident: 86 deg is gated out, 0.3 mrad (NIS ~140) trips the fine
+        # filter's guard
+        f1.state.w_body_radps = np.zeros(3)
+        f1.state.P = f1.state.P * 1e-6
+        f1.state.recent_nis = [2.0, 3.0]
         f2 = MagMekf(f1.config, J_FULL)
         f2.state = copy.deepcopy(f1.state)
-        tau, h = rng.normal(scale=1e-4, size=3), rng.normal(scale=0.05, size=3)
-        env = {"r_eci_m": 6.9e6 * q_normalize(rng.normal(size=3)),
-               "b_eci_T": 4e-5 * q_normalize(rng.normal(size=3)),
-               "torque_bias_scale": 1.1} if with_env else {}
-        q_meas = q_mul(f1.state.q_eci_body, q_from_rotvec(rng.normal(scale=off, size=3)))
-        f1.propagate(10.0 + dt, tau, h, **env)
-        nu1 = f1.update_attitude(10.0 + dt, q_meas, R)
-        nu2 = f2.propagate_and_update_attitude(10.0 + dt, q_meas, R, tau, h, **env)
-        assert np.array_equal(nu1, nu2)
+        n = len(offsets)
+        times = 10.0 + 0.2 * np.arange(n)
+        tau, h = rng.normal(scale=1e-8, size=3), np.zeros(3)
+        r = 6.9e6 * np.array([q_normalize(rng.normal(size=3)) for _ in range(n)])
+        b = 4e-5 * np.array([q_normalize(rng.normal(size=3)) for _ in range(n)])
+        scale = 1.0 + 0.1 * rng.normal(size=n)
+        q_meas = np.array([q_mul(f1.state.q_eci_body, q_from_rotvec(rng.normal(scale=o, size=3)))
+                           for o in offsets])
+        nu1 = []
+        for i in range(n):
+            env = {"r_eci_m": r[i], "b_eci_T": b[i], "torque_bias_scale": scale[i]} \
+                if with_env else {}
+            f1.propagate(times[i], tau, h, **env)
+            nu1.append(f1.update_attitude(times[i], q_meas[i], R))
+        env = {"r_eci_m": r, "b_eci_T": b, "torque_bias_scale": scale} if with_env else {}
+        nu2 = f2.update_attitudes(times, q_meas, R, tau, h, **env)
+        assert np.array_equal(np.array(nu1), nu2)
         for field in ("t_s", "q_eci_body", "w_body_radps", "P", "torque_bias_Nm",
-                      "dipole_error_Am2", "mag_bias_T", "nis", "n_rejected", "recent_nis"):
+                      "dipole_error_Am2", "mag_bias_T", "innovation", "nis", "recent_nis",
+                      "n_rejected", "n_covariance_resets"):
             assert np.array_equal(getattr(f1.state, field), getattr(f2.state, field)), field
-        assert f1.state.n_rejected == (off > 1.0)
+        assert f2.state.n_rejected == sum(o > 1.0 for o in offsets)
+        resets += f2.state.n_covariance_resets
+    assert resets >= 1 or name != "fine"
+
+
+def test_update_attitudes_checks_its_readings():
+    f = random_filter(np.random.default_rng(1), FINE)
+    q = np.tile(f.state.q_eci_body, (2, 1))
+    with pytest.raises(ValueError, match="time order"):
+        f.update_attitudes([10.2, 10.1], q, np.eye(3) * 1e-9)
+    with pytest.raises(ValueError, match="time order"):
+        f.update_attitudes([9.0, 10.1], q, np.eye(3) * 1e-9)
+    with pytest.raises(ValueError, match="both"):
+        f.update_attitudes([10.2, 10.4], q, np.eye(3) * 1e-9, r_eci_m=np.ones((2, 3)))
 
 
 @pytest.mark.parametrize("seed", range(4))

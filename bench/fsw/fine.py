@@ -238,15 +238,15 @@ class FineAdcs:
                 self.wheel_hdot_Nm = hdot
             self._tach_prev = (tach.t_s, h)
             self.h_w = h
-        for st in meas.star_tracker:
-            if not st.valid:
-                continue
-            # compiled.q_mul: bench.astro.quaternion's product, the same doubles
-            q_meas = compiled.q_mul(np.asarray(st.q_eci_sensor, float), self._q_st_body)
-            if self.mekf.state is None:
-                self.mekf.initialize(q_meas, np.zeros(3), st.t_s)  # rate unknown: 0.5 deg/s
-                continue
-            self._propagate(st.t_s, q_meas)
+        # the valid readings in body axes (compiled.q_mul: bench.astro.quaternion's product)
+        readings = [(st.t_s, compiled.q_mul(np.asarray(st.q_eci_sensor, float),
+                                            self._q_st_body))
+                    for st in meas.star_tracker if st.valid]
+        if readings and self.mekf.state is None:
+            t0, q0 = readings.pop(0)
+            self.mekf.initialize(q0, np.zeros(3), t0)  # rate unknown: 0.5 deg/s
+        if readings:
+            self._update_attitudes(readings)
         if self.mekf.state is not None:
             self._propagate(t)
         for m in meas.sun_sensor:
@@ -277,19 +277,29 @@ class FineAdcs:
                                R_lvlh_body @ self.p_imager_body, _mean_motion(r, v),
                                extra_sigma_rad=sigma_att)
 
-    def _propagate(self, t: float, q_meas: np.ndarray | None = None) -> None:
-        """The filter propagated to t, then (q_meas: a tracker attitude at t, body) updated."""
+    def _propagate(self, t: float) -> None:
         if self.mekf.state is None:
             return
-        env = {}
-        if self.nav.initialised:  # (a tracker before the first GPS fix: no position yet)
-            r, b, scale = self._position_and_field(t)
-            env = {"r_eci_m": r, "b_eci_T": b, "torque_bias_scale": scale}
-        if q_meas is None:
-            self.mekf.propagate(t, self.torque_est, self.h_w, **env)
-        else:
-            self.mekf.propagate_and_update_attitude(t, q_meas, self.R_st_body, self.torque_est,
-                                                    self.h_w, **env)
+        if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
+            self.mekf.propagate(t, self.torque_est, self.h_w)
+            return
+        r, b, scale = self._position_and_field(t)
+        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b,
+                            torque_bias_scale=scale)
+
+    def _update_attitudes(self, readings: list[tuple[float, np.ndarray]]) -> None:
+        """The filter through the cycle's tracker readings (time, body attitude), each
+        propagated to and updated with, in one call (`MagMekf.update_attitudes`)."""
+        times = [t for t, _ in readings]
+        q_meas = np.array([q for _, q in readings])
+        if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
+            self.mekf.update_attitudes(times, q_meas, self.R_st_body, self.torque_est, self.h_w)
+            return
+        grid = [self._position_and_field(t) for t in times]
+        self.mekf.update_attitudes(times, q_meas, self.R_st_body, self.torque_est, self.h_w,
+                                   r_eci_m=np.array([g[0] for g in grid]),
+                                   b_eci_T=np.array([g[1] for g in grid]),
+                                   torque_bias_scale=np.array([g[2] for g in grid]))
 
     def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Onboard position and model field at t for the filter's torque models, interpolated

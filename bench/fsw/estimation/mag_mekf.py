@@ -396,6 +396,7 @@ class MagMekf:
         # first columns of the torque-bias, dipole-error and magnetometer-bias states (-1: none)
         self._extra_cols = tuple(-1 if sl is None else sl.start for sl in (
             config.torque_slice, config.dipole_slice, config.mag_bias_slice))
+        self._P0 = self.initial_covariance()  # the divergence guard's, in the kernels
         self.state: MagMekfState | None = None
 
     def set_rate_noise(self, rate_noise_radps2_rtHz: float) -> None:
@@ -494,51 +495,74 @@ class MagMekf:
         Eqs 50-52, with the fixed Eq. 60), F evaluated at the sub-step's mean rate.
         """
         s = self._require_state()
-        args = self._propagation(s, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m, b_eci_T,
-                                 torque_bias_scale)
-        if args is not None:
-            s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(*args)
-            s.t_s = float(t_s)
-        return s
-
-    def propagate_and_update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,
-                                      R_body_rad2: np.ndarray,
-                                      torque_body_Nm: np.ndarray | None = None,
-                                      h_wheels_body_Nms: np.ndarray | None = None, *,
-                                      r_eci_m: np.ndarray | None = None,
-                                      b_eci_T: np.ndarray | None = None,
-                                      torque_bias_scale: float = 1.0) -> np.ndarray:
-        """`propagate` to t_s, then `update_attitude` with a measurement time-tagged t_s, in
-        one compiled call (`mekf_kernels.propagate_and_attitude_update`); returns the
-        innovation."""
-        s = self._require_state()
-        args = self._propagation(s, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m, b_eci_T,
-                                 torque_bias_scale)
-        if args is None:
-            return self.update_attitude(t_s, q_meas_eci_body, R_body_rad2)
-        s.t_s = float(t_s)
-        return self._take_attitude_update(s, kernels.propagate_and_attitude_update(
-            *args, *self._attitude_update_args(s, q_meas_eci_body, R_body_rad2)))
-
-    def _propagation(self, s: MagMekfState, t_s, torque_body_Nm, h_wheels_body_Nms, r_eci_m,
-                     b_eci_T, torque_bias_scale) -> tuple | None:
-        """`kernels.propagate`'s arguments from s to t_s (`propagate`), None if s is there."""
         dt = float(t_s) - s.t_s
         if dt < -1e-9:
             raise ValueError(f"cannot propagate backwards from t = {s.t_s} s to {t_s} s")
         if dt <= 1e-9:
-            return None
+            return s
         c = self.config
         tau = _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
         h = _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
         ts_, ds_ = c.torque_slice, c.dipole_slice
         with_dipole = self._m_res is not None or ds_ is not None
-        return (s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
-                self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(self._m_res),
-                s.torque_bias_Nm, s.dipole_error_Am2, r_eci_m is not None, b_eci_T is not None,
-                b_eci_T is not None and with_dipole,
-                -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
-                float(torque_bias_scale))
+        s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(
+            s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
+            self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(self._m_res),
+            s.torque_bias_Nm, s.dipole_error_Am2, r_eci_m is not None, b_eci_T is not None,
+            b_eci_T is not None and with_dipole,
+            -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
+            float(torque_bias_scale))
+        s.t_s = float(t_s)
+        return s
+
+    def update_attitudes(self, times_s: np.ndarray, q_meas_eci_body: np.ndarray,
+                         R_body_rad2: np.ndarray, torque_body_Nm: np.ndarray | None = None,
+                         h_wheels_body_Nms: np.ndarray | None = None, *,
+                         r_eci_m: np.ndarray | None = None, b_eci_T: np.ndarray | None = None,
+                         torque_bias_scale: np.ndarray | None = None) -> np.ndarray:
+        """Measured attitudes in time order (a cycle's star-tracker readings), each as
+        `propagate` to its time tag then `update_attitude` with it, in one compiled call
+        (`mekf_kernels.attitude_readings`: the same operations, the divergence guard after
+        each). times_s (n,), q_meas_eci_body (n, 4); the torque and wheel momentum held over
+        them all; r_eci_m and b_eci_T (n, 3), both or neither, and torque_bias_scale (n,)
+        (None: 1) at each reading. Returns the innovations (n, 3)."""
+        s = self._require_state()
+        times = np.asarray(times_s, dtype=float)
+        if not times.size:
+            return np.zeros((0, 3))
+        if times[0] - s.t_s < -1e-9 or np.any(np.diff(times) < -1e-9):
+            raise ValueError(f"readings at {times.tolist()} s are not in time order after "
+                             f"the estimate's t = {s.t_s} s")
+        if (r_eci_m is None) != (b_eci_T is None):
+            raise ValueError("update_attitudes takes both r_eci_m and b_eci_T or neither")
+        c = self.config
+        use_env = r_eci_m is not None
+        n = times.shape[0]
+        env = (np.asarray(r_eci_m, float), np.asarray(b_eci_T, float)) if use_env else \
+            (np.zeros((n, 3)), np.zeros((n, 3)))
+        scale = np.ones(n) if torque_bias_scale is None else \
+            np.asarray(torque_bias_scale, dtype=float)
+        ts_, ds_ = c.torque_slice, c.dipole_slice
+        recent = np.zeros(c.reset_window)
+        recent[:len(s.recent_nis)] = s.recent_nis
+        (s.q_eci_body, s.w_body_radps, s.P, extra, s.t_s, nus, nis, applied, recent, n_recent,
+         resets) = kernels.attitude_readings(
+            s.q_eci_body, s.w_body_radps, s.P, s.t_s, times,
+            np.asarray(q_meas_eci_body, dtype=float), *env, scale, use_env, c.max_substep_s,
+            self._J, self._Jinv, self._Qc,
+            _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float),
+            _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float),
+            _vec3(self._m_res), self._m_res is not None or ds_ is not None,
+            -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
+            np.asarray(R_body_rad2, dtype=float), c.gate_nis,
+            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols,
+            recent, len(s.recent_nis), c.reset_nis_mean, self._P0)
+        s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
+        s.recent_nis = recent[:n_recent].tolist()
+        s.n_covariance_resets += resets
+        s.n_rejected += int(n - np.count_nonzero(applied))
+        s.innovation, s.nis = nus[-1].copy(), float(nis[-1])
+        return nus
 
     def update_mag(self, t_s: float, b_meas_body_T: np.ndarray,
                    b_model_eci_T: np.ndarray, *, score: bool = True) -> np.ndarray:
@@ -592,24 +616,15 @@ class MagMekf:
         if abs(float(t_s) - s.t_s) > 1e-6:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
-        return self._take_attitude_update(s, kernels.attitude_update(
-            s.q_eci_body, s.w_body_radps, s.P,
-            *self._attitude_update_args(s, q_meas_eci_body, R_body_rad2)))
-
-    def _attitude_update_args(self, s: MagMekfState, q_meas_eci_body, R_body_rad2) -> tuple:
-        """`kernels.attitude_update`'s arguments after the state's q, ω, P."""
-        return (np.asarray(q_meas_eci_body, dtype=float), np.asarray(R_body_rad2, dtype=float),
-                self.config.gate_nis, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
-                self._extra_cols)
-
-    def _take_attitude_update(self, s: MagMekfState, result: tuple) -> np.ndarray:
-        """Store `kernels.attitude_update`'s result in s (not applied: its q, ω, P and extra
-        states are the ones it was given); the innovation."""
-        nu, nis, applied, _, q, w, P, extra = result
+        nu, nis, applied, _, q, w, P, extra = kernels.attitude_update(
+            s.q_eci_body, s.w_body_radps, s.P, np.asarray(q_meas_eci_body, dtype=float),
+            np.asarray(R_body_rad2, dtype=float), self.config.gate_nis,
+            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols)
         s.innovation, s.nis = nu, nis
-        s.q_eci_body, s.w_body_radps, s.P = q, w, P
-        s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
-        if not applied:  # an outlier: not applied
+        if applied:
+            s.q_eci_body, s.w_body_radps, s.P = q, w, P
+            s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
+        else:  # an outlier: not applied
             s.n_rejected += 1
         self._guard(nis)
         return nu.copy()

@@ -307,19 +307,56 @@ def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, g
 
 
 @njit(cache=True)
-def propagate_and_attitude_update(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m,
-                                  b_eci_T, m_res_body_Am2, torque_bias, dipole_error,
-                                  use_gravity, use_field, use_dipole, torque_col, dipole_col,
-                                  torque_bias_scale, q_meas_eci_body, R_body_rad2, gate_nis,
-                                  extra_states, extra_cols):
-    """`propagate` (its arguments first), then `attitude_update` of the propagated state with
-    the measurement (the rest): one call for a star-tracker reading. Returns
-    `attitude_update`'s tuple; not applied, its q, w, P are the propagated ones."""
-    q, w, P = propagate(q, w, P, dt_s, max_substep_s, J, Jinv, Qc, tau, h, r_eci_m, b_eci_T,
-                        m_res_body_Am2, torque_bias, dipole_error, use_gravity, use_field,
-                        use_dipole, torque_col, dipole_col, torque_bias_scale)
-    return attitude_update(q, w, P, q_meas_eci_body, R_body_rad2, gate_nis, extra_states,
-                           extra_cols)
+def attitude_readings(q, w, P, t_s, times_s, q_meas_eci_body, r_eci_m, b_eci_T, scale,
+                      use_env, max_substep_s, J, Jinv, Qc, tau, h, m_res_body_Am2, with_dipole,
+                      torque_col, dipole_col, R_body_rad2, gate_nis, extra_states, extra_cols,
+                      recent_nis, n_recent, reset_nis_mean, P0):
+    """Measured attitudes in time order (`mag_mekf.MagMekf.update_attitudes`): for reading i,
+    `propagate` from the estimate's time to ``times_s[i]`` (not when within 1e-9 s) with row i
+    of the position, field and torque-bias scale (``use_env`` False: neither position nor
+    field), then `attitude_update` with ``q_meas_eci_body[i]``, then the divergence guard of
+    `MagMekf._guard`: the NIS joins the window ``recent_nis[:n_recent]`` (its length the
+    config's reset window, oldest dropped), and a full window whose mean (summed in order)
+    exceeds reset_nis_mean resets P to P0 and empties it. Returns (q, w, P, extra states,
+    t, innovations (n x 3), NIS (n), applied (n), the window, its count, resets)."""
+    n = times_s.shape[0]
+    window = recent_nis.shape[0]
+    recent = recent_nis.copy()
+    tb, de, mb = extra_states
+    zero = np.zeros(3)
+    nus = np.empty((n, 3))
+    nis_out = np.empty(n)
+    applied_out = np.empty(n, dtype=np.bool_)
+    resets = 0
+    for i in range(n):
+        dt = times_s[i] - t_s
+        if dt > 1e-9:
+            r = r_eci_m[i] if use_env else zero
+            b = b_eci_T[i] if use_env else zero
+            q, w, P = propagate(q, w, P, dt, max_substep_s, J, Jinv, Qc, tau, h, r, b,
+                                m_res_body_Am2, tb, de, use_env, use_env,
+                                use_env and with_dipole, torque_col, dipole_col, scale[i])
+            t_s = times_s[i]
+        nu, nis, applied, _, q, w, P, (tb, de, mb) = attitude_update(
+            q, w, P, q_meas_eci_body[i], R_body_rad2, gate_nis, (tb, de, mb), extra_cols)
+        nus[i] = nu
+        nis_out[i] = nis
+        applied_out[i] = applied
+        if n_recent < window:
+            recent[n_recent] = nis
+            n_recent += 1
+        else:
+            recent[:window - 1] = recent[1:].copy()
+            recent[window - 1] = nis
+        if n_recent == window:
+            total = 0.0
+            for j in range(window):
+                total += recent[j]
+            if total / window > reset_nis_mean:
+                P = P0.copy()
+                n_recent = 0
+                resets += 1
+    return (q, w, P, (tb, de, mb), t_s, nus, nis_out, applied_out, recent, n_recent, resets)
 
 
 @njit(cache=True)
