@@ -416,3 +416,15 @@ def test_saturate_per_axis_is_the_numpy_expression_bit_for_bit():
         peak = float(np.max(np.abs(m)))
         want = m * (10.0 / peak) if peak > 10.0 else m
         assert saturate_per_axis(m, 10.0).tobytes() == want.tobytes()
+
+
+def test_compiled_norm_is_numpys():
+    """The coarse mode logic's compiled rate magnitude (`coarse._norm`) equals
+    `numpy.linalg.norm` bit for bit (both take the dot product through BLAS), on 20,000
+    vectors over twelve decades."""
+    from bench.fsw.coarse import _norm
+
+    rng = np.random.default_rng(21)
+    for i in range(20000):
+        v = rng.normal(size=3) * 10.0 ** (i % 12 - 8)
+        assert _norm(v) == np.linalg.norm(v)

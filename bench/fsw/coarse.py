@@ -547,9 +547,11 @@ class CoarseAdcs:
         return estimate_message(self.mekf.state, self.nav, t)
 
 
-def _norm(v: np.ndarray) -> float:
-    """``np.linalg.norm`` of a vector, which is ``sqrt(v·v)``, without its overhead."""
-    return math.sqrt(float(v @ v))
+@njit(cache=True)
+def _norm(v):
+    """``np.linalg.norm`` of a vector, which is ``sqrt(v·v)``, compiled (the dot product
+    through BLAS as numpy's: the same doubles, `bench.astro.compiled`)."""
+    return math.sqrt(v @ v)
 
 
 def _max_attitude_variance(P: np.ndarray) -> float:
