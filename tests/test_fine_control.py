@@ -2,8 +2,9 @@
 Python functions it replaced in `FineAdcs.control`, bit for bit.
 
 Reference: the quaternion PD law (`pd.pd_torque`, tested against the paper's Eqs 61-63 in
-tests/test_coarse_control.py), `fine.momentum_dump_dipole`, `bdot.saturate_per_axis` and
-`numpy.clip`, composed as `FineAdcs.control` composed them up to commit 06a61b7.
+tests/test_coarse_control.py), the dump law's numpy expression (`fine.momentum_dump_dipole`
+up to commit 06a61b7), `bdot.saturate_per_axis` and `numpy.clip`, composed as
+`FineAdcs.control` composed them up to that commit.
 """
 
 import numpy as np
@@ -22,7 +23,8 @@ def reference_law(q_cmd, q, w, w_cmd, wdot_cmd, kp, kd, J, h_w, b_eci, dumping, 
     u = ideal + cross3(w, J @ w + h_w)
     b_body = q_rotate(q_conj(q), b_eci)
     m_ff = -m_res / duty
-    m_dump = momentum_dump_dipole(h_w, b_body, gain) / duty if dumping else np.zeros(3)
+    m_dump = gain * cross3(h_w, b_body) / float(b_body @ b_body) / duty if dumping \
+        else np.zeros(3)
     dipole = saturate_per_axis(m_dump + m_ff, m_max)
     tau_rods = cross3(dipole, b_body) * duty
     tau_mag = tau_rods + cross3(m_res, b_body)
@@ -48,3 +50,6 @@ def test_compiled_control_law_is_the_python_chain(dumping):
                 rng.normal(size=3) * 0.5, 10.0, 3e-3)
         for got, want in zip(wheel_and_rod_law(*args), reference_law(*args), strict=True):
             assert np.array_equal(got, want)
+        h_w, b = args[8], rng.normal(size=3) * 3e-5
+        assert np.array_equal(momentum_dump_dipole(h_w, b, 5e-3),
+                              5e-3 * cross3(h_w, b) / float(b @ b))

@@ -133,8 +133,14 @@ def momentum_dump_dipole(h_w_Nms: np.ndarray, b_body_T: np.ndarray, gain_per_s: 
     """Cross-product dump law m = k (h_w × B)/|B|² (A m², body): its torque on the bus,
     m × B = −k h_w⊥, removes the stored momentum's component across the field at rate k;
     the wheels, holding the attitude, absorb the torque and slow down."""
-    b = np.asarray(b_body_T, dtype=float)
-    return gain_per_s * cross3(np.asarray(h_w_Nms, dtype=float), b) / float(b @ b)
+    return _dump_dipole(np.asarray(h_w_Nms, dtype=float), np.asarray(b_body_T, dtype=float),
+                        float(gain_per_s))
+
+
+@njit(cache=True)
+def _dump_dipole(h_w_Nms, b_body_T, gain_per_s):
+    """`momentum_dump_dipole`, compiled (the dot product through BLAS, as numpy's)."""
+    return gain_per_s * compiled.cross3(h_w_Nms, b_body_T) / (b_body_T @ b_body_T)
 
 
 class FineAdcs:
@@ -439,7 +445,7 @@ def wheel_and_rod_law(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps,
     τ_mag − u limited to the wheels' torque: the wheels also take the known magnetic torque
     τ_mag (the dump's, and what is left of the residual dipole's after the feed-forward), so
     the PD law does not see it. The same operations in the same order as those
-    functions (tests/test_fine_adcs.py checks it bit for bit). Returns (ideal torque, wheel
+    functions (tests/test_fine_control.py checks it bit for bit). Returns (ideal torque, wheel
     command, dipole, rods' torque), body axes."""
     angle_vec, rate_rel = errors_kernel(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps)
     q_body_eci = compiled.q_conj(q_eci_body)
@@ -449,7 +455,7 @@ def wheel_and_rod_law(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps,
     b_body = compiled.q_rotate(q_body_eci, b_eci_T)
     m_ff = -m_res_body_Am2 / duty
     if dumping:
-        m_dump = dump_gain_per_s * compiled.cross3(h_w_Nms, b_body) / (b_body @ b_body) / duty
+        m_dump = _dump_dipole(h_w_Nms, b_body, dump_gain_per_s) / duty
     else:
         m_dump = np.zeros(3)
     dipole = _saturate(m_dump + m_ff, m_max_Am2)

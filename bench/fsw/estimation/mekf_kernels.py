@@ -270,18 +270,69 @@ def correct(P, nu, H, S, R, gate_nis):
     """Kalman correction (`mag_update`, `attitude_update`): ``nis = νᵀ S⁻¹ ν``; if nis ≤ gate,
     ``K = P Hᵀ S⁻¹`` (Eq. 53; S symmetric), ``dx = K ν``, the Joseph form
     ``P = (I − KH) P (I − KH)ᵀ + K R Kᵀ``, then the reset ``P ← G P Gᵀ`` (`reset_jacobian`)
-    and symmetrised. Returns (nis, applied, dx, P); not applied: dx zero, P unchanged."""
+    and symmetrised. Returns (nis, applied, dx, P); not applied: dx zero, P unchanged.
+
+    In loops over H's non-zero columns (the attitude's three, and the magnetometer bias's):
+    S⁻¹ [ν, H P] in one solve, ``B = (I − KH) P = P − K (H P)``, ``(I − KH) P (I − KH)ᵀ =
+    B − (B Hᵀ) Kᵀ``, and G, the identity but for its attitude block, applied to three rows
+    and three columns."""
     nx = P.shape[0]
-    nis = nu @ np.linalg.solve(S, nu)
+    m = nu.shape[0]
+    used = np.zeros(nx, dtype=np.bool_)
+    for i in range(m):
+        for j in range(nx):
+            if H[i, j] != 0.0:
+                used[j] = True
+    cols = np.nonzero(used)[0]
+    rhs = np.zeros((m, nx + 1))  # [ν, H P]
+    for i in range(m):
+        rhs[i, 0] = nu[i]
+        for c in cols:
+            a = H[i, c]
+            for j in range(nx):
+                rhs[i, 1 + j] += a * P[c, j]
+    X = np.linalg.solve(S, rhs)
+    nis = 0.0
+    for i in range(m):
+        nis += nu[i] * X[i, 0]
     if nis > gate_nis:
         return nis, False, np.zeros(nx), P
-    K = np.ascontiguousarray(np.linalg.solve(S, H @ P).T)
-    dx = K @ nu
-    IKH = np.eye(nx) - K @ H
-    P = IKH @ P @ np.ascontiguousarray(IKH.T) + K @ R @ np.ascontiguousarray(K.T)
-    G = reset_jacobian(dx[0:3], nx)
-    P = G @ P @ np.ascontiguousarray(G.T)
-    return nis, True, dx, 0.5 * (P + P.T)
+    K = np.ascontiguousarray(X[:, 1:].T)
+    dx = np.zeros(nx)
+    B = P.copy()
+    for i in range(nx):
+        for l in range(m):
+            dx[i] += K[i, l] * nu[l]
+            kil = K[i, l]
+            for j in range(nx):
+                B[i, j] -= kil * rhs[l, 1 + j]
+    BHt = np.zeros((nx, m))
+    KR = np.zeros((nx, m))
+    for i in range(nx):
+        for l in range(m):
+            for c in cols:
+                BHt[i, l] += B[i, c] * H[l, c]
+            for j in range(m):
+                KR[i, l] += K[i, j] * R[j, l]
+    Pn = B
+    for i in range(nx):
+        for j in range(nx):
+            a = 0.0
+            kr = 0.0
+            for l in range(m):
+                a += BHt[i, l] * K[j, l]
+                kr += KR[i, l] * K[j, l]
+            Pn[i, j] = (Pn[i, j] - a) + kr
+    M = np.eye(3) - 0.5 * skew(dx[0:3])  # G's attitude block
+    top = Pn[0:3, :].copy()
+    for i in range(3):
+        for j in range(nx):
+            Pn[i, j] = M[i, 0] * top[0, j] + M[i, 1] * top[1, j] + M[i, 2] * top[2, j]
+    for i in range(nx):
+        p0, p1, p2 = Pn[i, 0], Pn[i, 1], Pn[i, 2]
+        for j in range(3):
+            Pn[i, j] = p0 * M[j, 0] + p1 * M[j, 1] + p2 * M[j, 2]
+    return nis, True, dx, 0.5 * (Pn + Pn.T)
 
 
 @njit(cache=True)
