@@ -14,7 +14,7 @@ from bench.astro.quaternion import q_conj, q_rotate
 from bench.astro.vector import cross3
 from bench.fsw.control.bdot import saturate_per_axis
 from bench.fsw.control.pd import pd_torque
-from bench.fsw.fine import momentum_dump_dipole, wheel_and_rod_law
+from bench.fsw.fine import _unit_difference, momentum_dump_dipole, wheel_and_rod_law
 
 
 def reference_law(q_cmd, q, w, w_cmd, wdot_cmd, kp, kd, J, h_w, b_eci, dumping, gain, duty,
@@ -53,3 +53,13 @@ def test_compiled_control_law_is_the_python_chain(dumping):
         h_w, b = args[8], rng.normal(size=3) * 3e-5
         assert np.array_equal(momentum_dump_dipole(h_w, b, 5e-3),
                               5e-3 * cross3(h_w, b) / float(b @ b))
+
+
+def test_unit_difference_is_numpys():
+    """The guidance geometry's Sun direction (`fine._unit_difference`) against
+    ``d / numpy.linalg.norm(d)``, bit for bit: 20,000 Sun and orbit positions."""
+    rng = np.random.default_rng(9)
+    for _ in range(20000):
+        sun, r = rng.normal(size=3) * 1.5e11, rng.normal(size=3) * 7e6
+        d = sun - r
+        assert np.array_equal(_unit_difference(sun, r), d / np.linalg.norm(d))

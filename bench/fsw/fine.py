@@ -301,11 +301,9 @@ class FineAdcs:
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.update_attitudes(times, q_meas, self.R_st_body, self.torque_est, self.h_w)
             return
-        grid = [self._position_and_field(t) for t in times]
+        r, b, scale = self._positions_and_fields(times)
         self.mekf.update_attitudes(times, q_meas, self.R_st_body, self.torque_est, self.h_w,
-                                   r_eci_m=np.array([g[0] for g in grid]),
-                                   b_eci_T=np.array([g[1] for g in grid]),
-                                   torque_bias_scale=np.array([g[2] for g in grid]))
+                                   r_eci_m=r, b_eci_T=b, torque_bias_scale=scale)
 
     def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Onboard position and model field at t for the filter's torque models, interpolated
@@ -322,6 +320,21 @@ class FineAdcs:
             return r0, b0, s0
         r1, b1, s1 = self._grid(k + 1)
         return (*_between(w, r0, r1, b0, b1), (1.0 - w) * s0 + w * s1)
+
+    def _positions_and_fields(self, times: list[float]
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`_position_and_field` at each of the times, as arrays (n x 3, n x 3, n), the
+        interpolation in one compiled call (`_between_rows`, the same arithmetic)."""
+        ends = []
+        for t in times:
+            k = math.floor(t / self.T + 1e-9)
+            w = t / self.T - k
+            g0 = self._grid(k)
+            ends.append((w, g0, g0 if w < 1e-9 else self._grid(k + 1)))
+        return _between_rows(np.array([e[0] for e in ends]),
+                             np.array([e[1][0] for e in ends]), np.array([e[2][0] for e in ends]),
+                             np.array([e[1][1] for e in ends]), np.array([e[2][1] for e in ends]),
+                             np.array([e[1][2] for e in ends]), np.array([e[2][2] for e in ends]))
 
     def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
         hit = self._env_grid.get(k)
@@ -348,14 +361,13 @@ class FineAdcs:
     def _geometry(self, t: float):
         """Onboard (r, v, Sun unit, line of sight unit or None) at t, ECI."""
         r, v = self.nav.state_at(t)
-        sun = self._sun_eci_m(t) - r
         los = None
         if self.relnav is not None:
             rho = self.relnav.rho_at(t, _mean_motion(r, v))
             p = q_rotate(self.mekf.state.q_eci_body, self.p_imager_body)
             d = R_eci_lvlh(r, v) @ rho - p
             los = d / np.linalg.norm(d)
-        return r, v, sun / np.linalg.norm(sun), los
+        return r, v, _unit_difference(self._sun_eci_m(t), r), los
 
     def control(self, t: float) -> Commands:
         """This cycle's commands from the current estimate (after `ingest`)."""
@@ -468,6 +480,26 @@ def wheel_and_rod_law(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps,
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:
     """Orbit rate |r × v|/|r|² (rad/s): the LVLH frame's."""
     return float(np.linalg.norm(cross3(r, v))) / float(r @ r)
+
+
+@njit(cache=True)
+def _unit_difference(a, b):
+    """(a − b)/|a − b|, the norm as numpy's (the square root of BLAS's dot product)."""
+    d = a - b
+    return d / math.sqrt(d @ d)
+
+
+@njit(cache=True)
+def _between_rows(w, r0, r1, b0, b1, s0, s1):
+    """`_between` and the scale's ``(1 − w) s0 + w s1`` for each row, the row's start values
+    themselves where w < 1e-9 (as `FineAdcs._position_and_field`)."""
+    n = w.shape[0]
+    r, b, s = r0.copy(), b0.copy(), s0.copy()
+    for i in range(n):
+        if w[i] >= 1e-9:
+            r[i], b[i] = _between(w[i], r0[i], r1[i], b0[i], b1[i])
+            s[i] = (1.0 - w[i]) * s0[i] + w[i] * s1[i]
+    return r, b, s
 
 
 @njit(cache=True)
