@@ -331,13 +331,22 @@ def test_compiled_lvlh_attitude_and_boresight_are_the_python_chains():
 
 
 def test_compiled_guidance_steps_are_the_python_chains():
-    """The guidance's target rate and its advance of an attitude by a rate (`guidance.
-    _rate_between`, `_advanced`) against the quaternion chains they replace, bit for bit,
-    from rates of a slew's (1e-2 rad/s) to below the small-angle branch (1e-9 rad)."""
-    from bench.fsw.guidance.guidance import _advanced, _rate_between
+    """The guidance's LVLH target with its Sun cosine, its target rate and its advance of an
+    attitude by a rate (`guidance._lvlh_target`, `_rate_between`, `_advanced`) against the
+    quaternion chains they replace, bit for bit, from rates of a slew's (1e-2 rad/s) to below
+    the small-angle branch (1e-9 rad)."""
+    from bench.astro.frames import R_eci_lvlh
+    from bench.astro.quaternion import R_to_q
+    from bench.fsw.guidance.guidance import _advanced, _lvlh_target, _rate_between
 
     rng = np.random.default_rng(13)
     for i in range(2000):
+        r, v = rng.normal(size=3) * 7e6, rng.normal(size=3) * 7.5e3
+        q_off, axis, s = rng.normal(size=4), rng.normal(size=3), rng.normal(size=3)
+        q_off, s = q_off / np.linalg.norm(q_off), s / np.linalg.norm(s)
+        q_tgt, cos_sun = _lvlh_target(r, v, q_off, axis, s)
+        q_ref = q_mul(R_to_q(R_eci_lvlh(r, v)), q_off)
+        assert np.array_equal(q_tgt, q_ref) and cos_sun == float(q_rotate(q_ref, axis) @ s)
         q0 = rng.normal(size=4)
         q0 /= np.linalg.norm(q0)
         w = rng.normal(size=3) * 10.0 ** -(2 + i % 8)

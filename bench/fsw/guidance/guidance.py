@@ -129,6 +129,10 @@ class Guidance:
         r, v, sun, los = geometry(t_s)
         if self.alarm_since is not None and self.q_clear is not None:
             q = self.q_clear
+        elif self.target.kind == "lvlh":  # the usual case in one compiled call
+            q, cos_sun = _lvlh_target(r, v, self.target.q_fixed, BORESIGHT_BODY, sun)
+            if cos_sun <= math.cos(self.c.keep_out_rad):
+                return q, False  # outside the keep-out: `exclude_sun` would leave it
         else:
             q = reference_attitude(self.target, r, v, sun, los)
         q, active, push = exclude_sun(q, BORESIGHT_BODY, sun, self.c.keep_out_rad, self._push)
@@ -229,6 +233,14 @@ class Guidance:
         self.q_cmd, self.w_cmd = q, w
         return GuidanceOutput(q, w, wdot, self.limiter.slewing or sliding,
                               excl or excl2 or sliding, self.alarm_since is not None)
+
+
+@njit(cache=True)
+def _lvlh_target(r_eci_m, v_eci_mps, q_lvlh_body, boresight_body, sun_eci_unit):
+    """The LVLH target's attitude (`targets.reference_attitude`) and its boresight's cosine to
+    the Sun (`sun_exclusion.exclude_sun`'s test) in one compiled call, the same doubles."""
+    q = compiled.lvlh_attitude(r_eci_m, v_eci_mps, q_lvlh_body)
+    return q, _boresight_and_cos(q, boresight_body, sun_eci_unit)[1]
 
 
 @njit(cache=True)
