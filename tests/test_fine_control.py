@@ -63,3 +63,25 @@ def test_unit_difference_is_numpys():
         sun, r = rng.normal(size=3) * 1.5e11, rng.normal(size=3) * 7e6
         d = sun - r
         assert np.array_equal(_unit_difference(sun, r), d / np.linalg.norm(d))
+
+
+def test_interpolation_rows_are_the_per_reading_interpolation():
+    """`fine._between_rows` (a cycle's readings at once) against `FineAdcs._position_and_field`'s
+    per-reading arithmetic: `_between` and (1 − w) s0 + w s1, or the start values themselves
+    at w < 1e-9; bit for bit."""
+    from bench.fsw.fine import _between, _between_rows
+
+    rng = np.random.default_rng(4)
+    w = np.array([0.0, 1e-12, 0.2, 0.4, 0.6, 0.8, 0.999])
+    r0, r1 = rng.normal(size=(2, 7, 3)) * 7e6
+    b0, b1 = rng.normal(size=(2, 7, 3)) * 3e-5
+    s0, s1 = 1.0 + 0.1 * rng.normal(size=(2, 7))
+    r, b, s = _between_rows(w, r0, r1, b0, b1, s0, s1)
+    for i, wi in enumerate(w):
+        if wi < 1e-9:
+            want = (r0[i], b0[i], s0[i])
+        else:
+            want = (*_between(wi, r0[i], r1[i], b0[i], b1[i]),
+                    (1.0 - wi) * float(s0[i]) + wi * float(s1[i]))
+        assert np.array_equal(r[i], want[0]) and np.array_equal(b[i], want[1])
+        assert s[i] == want[2]
