@@ -311,16 +311,13 @@ class SensorModel:
         an array element by element from the bit generator — drawn NORMAL_BLOCK samples at a
         time (a draw costs 0.6 µs, a row 0.2 µs). A model draws one size throughout."""
         block = self._normal_block
+        if block.size and block.shape[1] != n:
+            raise ValueError(f"{type(self).__name__} drew {block.shape[1]} normals a sample, "
+                             f"now {n}: one size throughout")
         if self._normal_next >= block.shape[0]:
-            if block.size and block.shape[1] != n:
-                raise ValueError(f"{type(self).__name__} drew {block.shape[1]} normals a "
-                                 f"sample, now {n}: one size throughout")
             block = self._normal_block = self.rng.standard_normal((NORMAL_BLOCK, n))
             block.flags.writeable = False
             self._normal_next = 0
-        elif block.shape[1] != n:
-            raise ValueError(f"{type(self).__name__} drew {block.shape[1]} normals a sample, "
-                             f"now {n}: one size throughout")
         self._normal_next += 1
         return block[self._normal_next - 1]
 
