@@ -66,9 +66,9 @@ def test_unit_difference_is_numpys():
 
 
 def test_interpolation_rows_are_the_per_reading_interpolation():
-    """`fine._between_rows` (a cycle's readings at once) against `FineAdcs._position_and_field`'s
-    per-reading arithmetic: `_between` and (1 − w) s0 + w s1, or the start values themselves
-    at w < 1e-9; bit for bit."""
+    """`fine._between_rows` (a cycle's readings at once) against the per-reading arithmetic of
+    `FineAdcs._position_and_field` (up to commit 20aa428): `_between` and (1 − w) s0 + w s1, or
+    the start values themselves at w < 1e-9; bit for bit."""
     from bench.fsw.fine import _between, _between_rows
 
     rng = np.random.default_rng(4)

@@ -268,9 +268,8 @@ class FineAdcs:
         if st is None or not self.nav.initialised:
             return
         r, _ = self.nav.state_at(m.t_s)
-        sun = self._sun_eci_m(m.t_s) - r
         albedo = predicted_albedo(q_rotate(st.q_eci_body, BORESIGHT_BODY), r,
-                                  sun / np.linalg.norm(sun))
+                                  _unit_difference(self._sun_eci_m(m.t_s), r))
         self.guidance.sun_sensor(m.t_s, m.cos_angle if m.valid else None, albedo)
 
     def _update_relnav(self, m) -> None:
@@ -290,9 +289,9 @@ class FineAdcs:
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.propagate(t, self.torque_est, self.h_w)
             return
-        r, b, scale = self._position_and_field(t)
-        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b,
-                            torque_bias_scale=scale)
+        r, b, scale = self._positions_and_fields([t])
+        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r[0], b_eci_T=b[0],
+                            torque_bias_scale=float(scale[0]))
 
     def _update_attitudes(self, readings: list[tuple[float, np.ndarray]]) -> None:
         """The filter through the cycle's tracker readings (time, body attitude), each
@@ -306,26 +305,16 @@ class FineAdcs:
         self.mekf.update_attitudes(times, q_meas, self.R_st_body, self.torque_est, self.h_w,
                                    r_eci_m=r, b_eci_T=b, torque_bias_scale=scale)
 
-    def _position_and_field(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """Onboard position and model field at t for the filter's torque models, interpolated
-        linearly between the whole cycles around t (the tracker's 5 Hz time tags fall in
-        between): the chord of the orbit is < 1 m from the arc over a 1 s cycle and the
-        field's direction turns ~1e-3 rad per second, so the gravity-gradient and dipole
-        torques are unchanged to ~1e-10 N m, while the orbit and the field model are
-        evaluated once a cycle instead of at every tracker reading. Third: the torque-bias
-        states' scale, `dynamic_pressure_ratio`."""
-        k = math.floor(t / self.T + 1e-9)
-        w = t / self.T - k
-        r0, b0, s0 = self._grid(k)
-        if w < 1e-9:
-            return r0, b0, s0
-        r1, b1, s1 = self._grid(k + 1)
-        return (*_between(w, r0, r1, b0, b1), (1.0 - w) * s0 + w * s1)
-
     def _positions_and_fields(self, times: list[float]
                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`_position_and_field` at each of the times, as arrays (n x 3, n x 3, n), the
-        interpolation in one compiled call (`_between_rows`, the same arithmetic)."""
+        """Onboard positions and model fields at the times, for the filter's torque models,
+        interpolated linearly between the whole cycles around each (the tracker's 5 Hz time
+        tags fall in between): the chord of the orbit is < 1 m from the arc over a 1 s cycle
+        and the field's direction turns ~1e-3 rad per second, so the gravity-gradient and
+        dipole torques are unchanged to ~1e-10 N m, while the orbit and the field model are
+        evaluated once a cycle instead of at every tracker reading. Third: the torque-bias
+        states' scale, `dynamic_pressure_ratio`. Arrays (n x 3, n x 3, n), interpolated in
+        one compiled call (`_between_rows`)."""
         ends = []
         for t in times:
             k = math.floor(t / self.T + 1e-9)
@@ -502,7 +491,7 @@ def _unit_difference(a, b):
 @njit(cache=True)
 def _between_rows(w, r0, r1, b0, b1, s0, s1):
     """`_between` and the scale's ``(1 − w) s0 + w s1`` for each row, the row's start values
-    themselves where w < 1e-9 (as `FineAdcs._position_and_field`)."""
+    themselves where w < 1e-9 (`FineAdcs._positions_and_fields`)."""
     n = w.shape[0]
     r, b, s = r0.copy(), b0.copy(), s0.copy()
     for i in range(n):

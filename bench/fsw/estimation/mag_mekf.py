@@ -397,6 +397,8 @@ class MagMekf:
         self._extra_cols = tuple(-1 if sl is None else sl.start for sl in (
             config.torque_slice, config.dipole_slice, config.mag_bias_slice))
         self._P0 = self.initial_covariance()  # the divergence guard's, in the kernels
+        # the propagation models a residual dipole's torque: a calibrated one or its error
+        self._with_dipole = self._m_res is not None or config.dipole_slice is not None
         self.state: MagMekfState | None = None
 
     def set_rate_noise(self, rate_noise_radps2_rtHz: float) -> None:
@@ -503,14 +505,11 @@ class MagMekf:
         c = self.config
         tau = _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float)
         h = _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float)
-        ts_, ds_ = c.torque_slice, c.dipole_slice
-        with_dipole = self._m_res is not None or ds_ is not None
         s.q_eci_body, s.w_body_radps, s.P = kernels.propagate(
             s.q_eci_body, s.w_body_radps, s.P, dt, c.max_substep_s, self._J, self._Jinv,
             self._Qc, tau, h, _vec3(r_eci_m), _vec3(b_eci_T), _vec3(self._m_res),
             s.torque_bias_Nm, s.dipole_error_Am2, r_eci_m is not None, b_eci_T is not None,
-            b_eci_T is not None and with_dipole,
-            -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
+            b_eci_T is not None and self._with_dipole, *self._extra_cols[:2],
             float(torque_bias_scale))
         s.t_s = float(t_s)
         return s
@@ -542,9 +541,6 @@ class MagMekf:
             (np.zeros((n, 3)), np.zeros((n, 3)))
         scale = np.ones(n) if torque_bias_scale is None else \
             np.asarray(torque_bias_scale, dtype=float)
-        ts_, ds_ = c.torque_slice, c.dipole_slice
-        recent = np.zeros(c.reset_window)
-        recent[:len(s.recent_nis)] = s.recent_nis
         (s.q_eci_body, s.w_body_radps, s.P, extra, s.t_s, nus, nis, applied, recent, n_recent,
          resets) = kernels.attitude_readings(
             s.q_eci_body, s.w_body_radps, s.P, s.t_s, times,
@@ -552,11 +548,10 @@ class MagMekf:
             self._J, self._Jinv, self._Qc,
             _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float),
             _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float),
-            _vec3(self._m_res), self._m_res is not None or ds_ is not None,
-            -1 if ts_ is None else ts_.start, -1 if ds_ is None else ds_.start,
+            _vec3(self._m_res), self._with_dipole, *self._extra_cols[:2],
             np.asarray(R_body_rad2, dtype=float), c.gate_nis,
             (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols,
-            recent, len(s.recent_nis), c.reset_nis_mean, self._P0)
+            self._recent_window(s), len(s.recent_nis), c.reset_nis_mean, self._P0)
         s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
         s.recent_nis = recent[:n_recent].tolist()
         s.n_covariance_resets += resets
@@ -632,13 +627,20 @@ class MagMekf:
     def _guard(self, nis: float) -> None:
         """Divergence guard: P back to P0 when the recent NIS (gated updates included) says
         the filter is locked onto a wrong attitude."""
-        s, c = self.state, self.config
-        s.recent_nis = (s.recent_nis + [nis])[-c.reset_window:]
-        if (len(s.recent_nis) == c.reset_window
-                and sum(s.recent_nis) / c.reset_window > c.reset_nis_mean):
-            s.P = self.initial_covariance()
-            s.recent_nis = []
+        s = self.state
+        recent = self._recent_window(s)
+        n, reset = kernels.guard_window(recent, len(s.recent_nis), float(nis),
+                                        self.config.reset_nis_mean)
+        s.recent_nis = recent[:n].tolist()
+        if reset:
+            s.P = self._P0.copy()
             s.n_covariance_resets += 1
+
+    def _recent_window(self, s: MagMekfState) -> np.ndarray:
+        """s.recent_nis in an array of the config's reset window (`kernels.guard_window`)."""
+        recent = np.zeros(self.config.reset_window)
+        recent[:len(s.recent_nis)] = s.recent_nis
+        return recent
 
 
 def reset_jacobian(dtheta_rad: np.ndarray, n_state: int = 6) -> np.ndarray:

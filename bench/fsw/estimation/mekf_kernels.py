@@ -358,6 +358,28 @@ def attitude_update(q_eci_body, w_body_radps, P, q_meas_eci_body, R_body_rad2, g
 
 
 @njit(cache=True)
+def guard_window(recent_nis, n_recent, nis, reset_nis_mean):
+    """The divergence guard's window (`mag_mekf.MagMekf._guard`), in place: the NIS joins
+    ``recent_nis[:n_recent]`` (its length the config's reset window, the oldest dropped);
+    a full window whose mean (summed in order) exceeds reset_nis_mean asks for P0 and is
+    emptied. Returns (the window's new count, whether to reset)."""
+    window = recent_nis.shape[0]
+    if n_recent < window:
+        recent_nis[n_recent] = nis
+        n_recent += 1
+    else:
+        recent_nis[:window - 1] = recent_nis[1:].copy()
+        recent_nis[window - 1] = nis
+    if n_recent == window:
+        total = 0.0
+        for j in range(window):
+            total += recent_nis[j]
+        if total / window > reset_nis_mean:
+            return 0, True
+    return n_recent, False
+
+
+@njit(cache=True)
 def attitude_readings(q, w, P, t_s, times_s, q_meas_eci_body, r_eci_m, b_eci_T, scale,
                       use_env, max_substep_s, J, Jinv, Qc, tau, h, m_res_body_Am2, with_dipole,
                       torque_col, dipole_col, R_body_rad2, gate_nis, extra_states, extra_cols,
@@ -365,13 +387,11 @@ def attitude_readings(q, w, P, t_s, times_s, q_meas_eci_body, r_eci_m, b_eci_T, 
     """Measured attitudes in time order (`mag_mekf.MagMekf.update_attitudes`): for reading i,
     `propagate` from the estimate's time to ``times_s[i]`` (not when within 1e-9 s) with row i
     of the position, field and torque-bias scale (``use_env`` False: neither position nor
-    field), then `attitude_update` with ``q_meas_eci_body[i]``, then the divergence guard of
-    `MagMekf._guard`: the NIS joins the window ``recent_nis[:n_recent]`` (its length the
-    config's reset window, oldest dropped), and a full window whose mean (summed in order)
-    exceeds reset_nis_mean resets P to P0 and empties it. Returns (q, w, P, extra states,
-    t, innovations (n x 3), NIS (n), applied (n), the window, its count, resets)."""
+    field), then `attitude_update` with ``q_meas_eci_body[i]``, then the divergence guard
+    (`guard_window` on the window ``recent_nis[:n_recent]``; a reset sets P to P0). Returns
+    (q, w, P, extra states, t, innovations (n x 3), NIS (n), applied (n), the window, its
+    count, resets)."""
     n = times_s.shape[0]
-    window = recent_nis.shape[0]
     recent = recent_nis.copy()
     tb, de, mb = extra_states
     zero = np.zeros(3)
@@ -393,20 +413,10 @@ def attitude_readings(q, w, P, t_s, times_s, q_meas_eci_body, r_eci_m, b_eci_T, 
         nus[i] = nu
         nis_out[i] = nis
         applied_out[i] = applied
-        if n_recent < window:
-            recent[n_recent] = nis
-            n_recent += 1
-        else:
-            recent[:window - 1] = recent[1:].copy()
-            recent[window - 1] = nis
-        if n_recent == window:
-            total = 0.0
-            for j in range(window):
-                total += recent[j]
-            if total / window > reset_nis_mean:
-                P = P0.copy()
-                n_recent = 0
-                resets += 1
+        n_recent, reset = guard_window(recent, n_recent, nis, reset_nis_mean)
+        if reset:
+            P = P0.copy()
+            resets += 1
     return (q, w, P, (tb, de, mb), t_s, nus, nis_out, applied_out, recent, n_recent, resets)
 
 
