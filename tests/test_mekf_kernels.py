@@ -312,6 +312,28 @@ def test_pieces_equal_the_numpy_implementation(seed):
             assert rel_err(Phi, Phi_ref) < 1e-13 and rel_err(Qd, Qd_ref) < 1e-12
 
 
+def test_sparse_rows_dot_is_the_product_over_the_non_zero_entries():
+    """`sparse_rows_dot` against numpy's product (1e-15) and, bit for bit, against the sum
+    over each row's non-zero entries in column order, on F-shaped matrices (zero rows, zero
+    entries) and a dense one; the pattern of `row_pattern` is numpy's ``nonzero``."""
+    rng = np.random.default_rng(7)
+    for n_zero_rows, density in ((6, 0.6), (0, 1.0), (11, 0.3)):
+        A = rng.normal(size=(12, 12)) * (rng.uniform(size=(12, 12)) < density)
+        A[12 - n_zero_rows:] = 0.0
+        B = rng.normal(size=(12, 24))
+        count, cols = k.row_pattern(A)
+        for i in range(12):
+            assert cols[i, :count[i]].tolist() == np.nonzero(A[i])[0].tolist()
+        out = np.full((12, 24), np.nan)
+        k.sparse_rows_dot(A, count, cols, B, out)
+        assert np.max(np.abs(out - A @ B)) < 1e-15 * 12 * np.max(np.abs(A)) * np.max(np.abs(B))
+        ref = np.zeros((12, 24))
+        for i in range(12):
+            for c in np.nonzero(A[i])[0]:
+                ref[i] = ref[i] + A[i, c] * B[c]
+        assert np.array_equal(out, ref)
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_correct_equals_the_numpy_implementation(seed):
     """The Kalman correction (gain, Joseph form, reset Jacobian) on random P, H, R, and the

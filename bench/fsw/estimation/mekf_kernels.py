@@ -175,6 +175,37 @@ def error_dynamics(w, J, h, Jinv, r_body_m, b_body_T, m_res_body_Am2, use_gravit
 
 
 @njit(cache=True)
+def row_pattern(A):
+    """The non-zero entries of each row of A (n x m): (count per row (n), their columns in
+    order (n x m, the first count[i] of row i))."""
+    n, m = A.shape
+    count = np.zeros(n, dtype=np.int64)
+    cols = np.empty((n, m), dtype=np.int64)
+    for i in range(n):
+        for j in range(m):
+            if A[i, j] != 0.0:
+                cols[i, count[i]] = j
+                count[i] += 1
+    return count, cols
+
+
+@njit(cache=True)
+def sparse_rows_dot(A, count, cols, B, out):
+    """out = A B over A's non-zero entries (`row_pattern`), each row a sum of B's rows in
+    column order. The error dynamics' F has six zero rows of twelve (the bias states' own
+    dynamics) and a third of the rest zero: a third of a dense product's multiplications."""
+    m = B.shape[1]
+    for i in range(A.shape[0]):
+        for j in range(m):
+            out[i, j] = 0.0
+        for k in range(count[i]):
+            c = cols[i, k]
+            a = A[i, c]
+            for j in range(m):
+                out[i, j] += a * B[c, j]
+
+
+@njit(cache=True)
 def discretize(F, Qc, dt_s, order=12):
     """Φ = expm(F dt) and Qd = ∫₀^dt Φ(s) Qc Φ(s)ᵀ ds (F held constant; the integral Van
     Loan's 2n x 2n block exponential gives, Van Loan 1978), symmetrised.
@@ -186,12 +217,14 @@ def discretize(F, Qc, dt_s, order=12):
     symmetric), to ``order`` terms (truncation ≤ 0.5^12/13! ≈ 4e-14 relative); then s times
     ``Qd(2h) = Qd(h) + Φ(h) Qd(h) Φ(h)ᵀ``, ``Φ(2h) = Φ(h)²``. Since F h commutes with its
     powers, ``Uₖ₋₁ F h = F h Uₖ₋₁`` and one n x 2n product a term, ``F h [Yₖ₋₁, Uₖ₋₁]``,
-    gives both series, where the block exponential takes a 2n x 2n by 2n x 2n one."""
+    gives both series, where the block exponential takes a 2n x 2n by 2n x 2n one. The
+    terms' products run over F's non-zero entries (`sparse_rows_dot`)."""
     n = F.shape[0]
     X = F * dt_s
     norm = np.max(np.sum(np.abs(X), axis=0))
     s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
     X = X / (2.0 ** s)
+    count, cols = row_pattern(X)
     YU = np.empty((n, 2 * n))  # [Yₖ, Uₖ]: X Uₖ₋₁ = Uₖ₋₁ X, so one product gives both
     YU[:, :n] = Qc * (dt_s / (2.0 ** s))
     YU[:, n:] = X
@@ -199,16 +232,18 @@ def discretize(F, Qc, dt_s, order=12):
     Phi = np.eye(n) + X
     Z = np.empty((n, 2 * n))
     for k in range(2, order + 1):
-        np.dot(X, YU, Z)
+        sparse_rows_dot(X, count, cols, YU, Z)
         inv_k = 1.0 / k
         for i in range(n):
             for j in range(n):
                 y = (Z[i, j] + Z[j, i]) * inv_k
-                u = Z[i, n + j] * inv_k
                 YU[i, j] = y
-                YU[i, n + j] = u
                 Qd[i, j] += y
-                Phi[i, j] += u
+            if count[i]:  # Uₖ's row i is zero where X's is
+                for j in range(n):
+                    u = Z[i, n + j] * inv_k
+                    YU[i, n + j] = u
+                    Phi[i, j] += u
     for _ in range(s):
         Qd = Qd + Phi @ Qd @ np.ascontiguousarray(Phi.T)
         Phi = Phi @ Phi
