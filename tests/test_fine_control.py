@@ -85,3 +85,38 @@ def test_interpolation_rows_are_the_per_reading_interpolation():
                     (1.0 - wi) * float(s0[i]) + wi * float(s1[i]))
         assert np.array_equal(r[i], want[0]) and np.array_equal(b[i], want[1])
         assert s[i] == want[2]
+
+
+def test_grid_point_is_the_navigator_and_field_calls():
+    """`FineAdcs._grid`'s compiled path (`fine._grid_point`) against the calls it fuses — the
+    navigator's `state_at` and `ecef_state_at`, `dynamic_pressure_ratio` and the onboard
+    field's `b_eci_T`, each from an empty cache — bit for bit, at 300 whole seconds after
+    fine_nadir_v1's first two minutes; the navigator's and the field's kept answers are the
+    same values."""
+    from pathlib import Path
+
+    from bench.fsw.fine import dynamic_pressure_ratio
+    from bench.scenario.loader import load_scenario
+    from bench.sim.loop import Simulation
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "fine_nadir_v1.toml"
+    sim = Simulation(load_scenario(path, duration_s=120.0), str(path))
+    sim.run()
+    fine = getattr(sim.fsw, "fine", sim.fsw)
+    nav, field, H = fine.nav, fine.field, fine.c.aero_scale_height_km * 1e3
+    fused = 0
+    for k in range(120, 420):
+        t = k * fine.T
+        nav._cache.clear()
+        fused += nav.state_kernel_args(t) is not None and field.turn_kernel_args(t) is not None
+        fine._env_grid.clear()
+        r, b, scale = fine._grid(k)
+        kept_r, kept_b = nav.state_at(t)[0], field.b_eci_T(t, r)
+        nav._cache.clear()
+        field._last = None
+        want_r, want_v = nav.state_at(t)
+        want_scale = dynamic_pressure_ratio(nav.ecef_state_at(t)[0], want_r, want_v, H)
+        want_b = field.b_eci_T(t, want_r)
+        assert np.array_equal(r, want_r) and np.array_equal(b, want_b) and scale == want_scale
+        assert np.array_equal(kept_r, want_r) and np.array_equal(kept_b, want_b)
+    assert fused > 250  # the full Earth model is due once a minute

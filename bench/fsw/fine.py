@@ -68,9 +68,9 @@ from bench.fsw.estimation.message import estimate_message
 from bench.fsw.guidance.guidance import Guidance, GuidanceConfig, predicted_albedo
 from bench.fsw.guidance.targets import BORESIGHT_BODY, PointingTarget
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
-from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
+from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator, _propagate_state
 from bench.fsw.navigation.relnav import RelativeNavigator, RelNavConfig
-from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
+from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig, _turned_field
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 DEG = math.pi / 180.0
@@ -327,16 +327,30 @@ class FineAdcs:
                              np.array([e[1][2] for e in ends]), np.array([e[2][2] for e in ends]))
 
     def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """Onboard position, model field and torque-bias scale at the whole cycle k: the
+        navigator's state, its ECEF form, `dynamic_pressure_ratio` and the field in one
+        compiled call (`_grid_point`) when the navigator and the field are mid-way (neither
+        the state kept nor the full Earth model due), else through their own calls."""
         hit = self._env_grid.get(k)
         if hit is None:
             if len(self._env_grid) > 4:
                 self._env_grid.clear()
             t = k * self.T
-            r, v = self.nav.state_at(t)
-            r_ecef, _ = self.nav.ecef_state_at(t)
             H = self.c.aero_scale_height_km * 1e3
-            scale = dynamic_pressure_ratio(r_ecef, r, v, H) if H > 0 else 1.0
-            hit = self._env_grid[k] = (r, self.field.b_eci_T(t, r), scale)
+            state = self.nav.state_kernel_args(t)
+            turn = self.field.turn_kernel_args(t)
+            if state is not None and turn is not None and H > 0:
+                r, v, scale, ok, b = _grid_point(*state, H, *turn)
+                if not ok:
+                    ecef_to_geodetic(compiled.to_rotating(*state[4:], r, v)[0])  # raises
+                self.nav.keep_state(t, r, v)
+                self.field.keep(t, r, b)
+                hit = self._env_grid[k] = (r.copy(), b.copy(), scale)
+            else:
+                r, v = self.nav.state_at(t)
+                r_ecef, _ = self.nav.ecef_state_at(t)
+                scale = dynamic_pressure_ratio(r_ecef, r, v, H) if H > 0 else 1.0
+                hit = self._env_grid[k] = (r, self.field.b_eci_T(t, r), scale)
         return hit
 
     def _sun_eci_m(self, t: float) -> np.ndarray:
@@ -408,9 +422,12 @@ class FineAdcs:
         return replace(est, target_rel_eci_m=R_eci_lvlh(r, v) @ rho)
 
 
+H_REF_M, V_REF_MPS = 500e3, 7600.0  # `dynamic_pressure_ratio`'s reference
+
+
 def dynamic_pressure_ratio(r_ecef_m: np.ndarray, r_eci_m: np.ndarray, v_eci_mps: np.ndarray,
-                           scale_height_m: float, h_ref_m: float = 500e3,
-                           v_ref_mps: float = 7600.0) -> float:
+                           scale_height_m: float, h_ref_m: float = H_REF_M,
+                           v_ref_mps: float = V_REF_MPS) -> float:
     """The aerodynamic torque's known shape along the orbit, ρ v_rel² relative to a reference:
     an exponential density in the height above the WGS-84 ellipsoid (13 km higher at 51.6°
     latitude than at the equator on a circular orbit: 18 % less density at a 64 km scale
@@ -440,6 +457,20 @@ def _dynamic_pressure_ratio(r_ecef_m, r_eci_m, v_eci_mps, scale_height_m, h_ref_
         return 0.0, False
     v_rel = v_eci_mps - compiled.cross3(_EARTH_RATE_ECI, r_eci_m)
     return math.exp(-(h - h_ref_m) / scale_height_m) * (v_rel @ v_rel) / v_ref_mps ** 2, True
+
+
+@njit(cache=True)
+def _grid_point(r_fix_m, v_fix_mps, dt_s, max_step_s, R_ecef_eci, w_ecef_radps,
+                scale_height_m, angle_rad, R_anchor, *field_args):
+    """`FineAdcs._grid`'s four calls in one: the navigator's state propagated by dt_s
+    (`gps_nav._propagate_state`), its ECEF position (`compiled.to_rotating`), the dynamic
+    pressure ratio (`_dynamic_pressure_ratio`, at the wrapper's reference) and
+    the onboard field there (`onboard_field._turned_field`). Returns (r, v, ratio, ok,
+    b)."""
+    r, v = _propagate_state(r_fix_m, v_fix_mps, dt_s, max_step_s)
+    r_ecef, _ = compiled.to_rotating(R_ecef_eci, w_ecef_radps, r, v)
+    ratio, ok = _dynamic_pressure_ratio(r_ecef, r, v, scale_height_m, H_REF_M, V_REF_MPS)
+    return r, v, ratio, ok, _turned_field(angle_rad, R_anchor, r, *field_args)
 
 
 @njit(cache=True)

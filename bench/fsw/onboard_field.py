@@ -69,6 +69,21 @@ class OnboardField:
         self._last = (key, b)
         return b.copy()
 
+    def turn_kernel_args(self, t_s: float) -> tuple | None:
+        """For a compiled caller of `_turned_field` (the fine ADCS's grid, `fine._grid_point`):
+        (angle, anchor rotation, the model's kernel arguments...) at t_s, as `b_eci_T` gives
+        them; None when the full Earth model is due at t_s. The caller hands the field back
+        with `keep`."""
+        if self._anchor_due(t_s):
+            return None
+        w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
+        return (w * (t_s - self._anchor[0]), self._anchor[1], *self._field_args)
+
+    def keep(self, t_s: float, r_eci_m: np.ndarray, b_eci_T: np.ndarray) -> None:
+        """The field at (t_s, r) computed from `turn_kernel_args`, kept as `b_eci_T`'s last
+        answer."""
+        self._last = ((t_s, np.asarray(r_eci_m, dtype=float).tobytes()), b_eci_T)
+
 
 @njit(cache=True)
 def _turned_field(angle_rad, R_anchor, r_eci_m, dipole, m_ecef_Am2, coef, dt_yr, nmax):

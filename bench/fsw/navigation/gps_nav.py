@@ -239,9 +239,29 @@ class GpsNavigator:
             raise RuntimeError("no GPS fix yet")
         hit = self._cache.get(t_s)
         if hit is None:
-            if len(self._cache) > 8:  # the flight software asks for a few instants a cycle
-                self._cache.clear()
             r, v, _ = propagate_state(self.r_eci_m, self.v_eci_mps, None, t_s - self.t_s,
                                       self.config)
-            hit = self._cache[t_s] = (r, v)
+            hit = self._keep(t_s, r, v)
         return hit
+
+    def _keep(self, t_s: float, r: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if len(self._cache) > 8:  # the flight software asks for a few instants a cycle
+            self._cache.clear()
+        hit = self._cache[t_s] = (r, v)
+        return hit
+
+    def state_kernel_args(self, t_s: float) -> tuple | None:
+        """For a compiled caller of `_propagate_state` and `compiled.to_rotating` (the fine
+        ADCS's grid, `fine._grid_point`): (r, v, dt, max step, R_ecef_eci, Earth rate) at
+        t_s, the same arguments `state_at` and `ecef_state_at` give them; None when t_s's
+        state is kept already. The caller hands the state back with `keep_state`."""
+        if not self.initialised:
+            raise RuntimeError("no GPS fix yet")
+        if t_s in self._cache:
+            return None
+        return (self.r_eci_m, self.v_eci_mps, float(t_s - self.t_s), self.config.max_step_s,
+                *self._earth(t_s))
+
+    def keep_state(self, t_s: float, r_eci_m: np.ndarray, v_eci_mps: np.ndarray) -> None:
+        """The state at t_s computed from `state_kernel_args`, kept as `state_at`'s."""
+        self._keep(t_s, r_eci_m, v_eci_mps)
