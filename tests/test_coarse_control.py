@@ -391,10 +391,11 @@ def test_bdot_dipole_is_the_numpy_expression_bit_for_bit():
 
 
 def test_coarse_norm_helpers_are_numpys():
-    """`coarse._norm`, `_max_attitude_variance` and `vector.max_abs` give numpy's values (NaN
+    """`compiled.norm`, `_max_attitude_variance` and `vector.max_abs` give numpy's values (NaN
     propagating)."""
+    from bench.astro.compiled import norm as _norm
     from bench.astro.vector import max_abs as _max_abs
-    from bench.fsw.coarse import _max_attitude_variance, _norm
+    from bench.fsw.coarse import _max_attitude_variance
     rng = np.random.default_rng(18)
     for _ in range(1000):
         v = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3)
@@ -419,10 +420,10 @@ def test_saturate_per_axis_is_the_numpy_expression_bit_for_bit():
 
 
 def test_compiled_norm_is_numpys():
-    """The coarse mode logic's compiled rate magnitude (`coarse._norm`) equals
-    `numpy.linalg.norm` bit for bit (both take the dot product through BLAS), on 20,000
-    vectors over twelve decades."""
-    from bench.fsw.coarse import _norm
+    """The compiled vector magnitude of the mode logic and the guidance
+    (`bench.astro.compiled.norm`) equals `numpy.linalg.norm` bit for bit (both take the dot
+    product through BLAS), on 20,000 vectors over twelve decades."""
+    from bench.astro.compiled import norm as _norm
 
     rng = np.random.default_rng(21)
     for i in range(20000):

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from bench.astro import compiled
 from bench.fsw.coarse import CoarseAdcs
 from bench.fsw.coarse import Config as CoarseConfig
 from bench.fsw.fine import Config as FineConfig
@@ -134,7 +135,7 @@ class Adcs:
         return (not self.wheels_failed and st is not None and self.fine.gains is not None
                 and self.tracker_valid_since is not None
                 and t - self.tracker_valid_since >= self.c.fine_entry_s
-                and float(np.linalg.norm(st.w_body_radps)) < self.c.fine_entry_rate_deg_s * DEG)
+                and compiled.norm(st.w_body_radps) < self.c.fine_entry_rate_deg_s * DEG)
 
     def _fall_back(self, t: float, why: str) -> None:
         st = self.fine.mekf.state

@@ -316,14 +316,14 @@ class CoarseAdcs:
             self.prev, self.last = self.last, _Clean(m.t_s, np.asarray(m.b_sensor_T, float))
             if self.prev is not None:
                 dt = self.last.t_s - self.prev.t_s
-                rate_perp = _norm(rate_from_two_field_samples(self.prev.b_body_T,
-                                                              self.last.b_body_T, dt))
+                rate_perp = compiled.norm(rate_from_two_field_samples(
+                    self.prev.b_body_T, self.last.b_body_T, dt))
             self._filter(m)
         # The mode logic's rate in COARSE_POINT: the filter's (two-sample rates are corrupted
         # by rod contamination when flight rule 1 is off); in DETUMBLE |w_perp| from two
         # readings.
         if self.modes.mode == "COARSE_POINT" and st is not None and self.mekf.state is not None:
-            rate_perp = _norm(self.mekf.state.w_body_radps)
+            rate_perp = compiled.norm(self.mekf.state.w_body_radps)
         self._update_mode(t, rate_perp)
         if self.mekf.state is not None:  # to the start of this cycle, where the torque changes
             r, _ = self.nav.state_at(t)
@@ -545,13 +545,6 @@ class CoarseAdcs:
 
     def _estimate(self, t: float) -> Estimate | None:
         return estimate_message(self.mekf.state, self.nav, t)
-
-
-@njit(cache=True)
-def _norm(v):
-    """``np.linalg.norm`` of a vector, which is ``sqrt(v·v)``, compiled (the dot product
-    through BLAS as numpy's: the same doubles, `bench.astro.compiled`)."""
-    return math.sqrt(v @ v)
 
 
 def _max_attitude_variance(P: np.ndarray) -> float:

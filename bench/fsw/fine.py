@@ -389,7 +389,7 @@ class FineAdcs:
         if st is not None and self.nav.initialised and self.gains is not None:
             g = self.guidance.step(t, self.T, st.q_eci_body, self._geometry)
             r, _ = self.nav.state_at(t)
-            h_norm = float(np.linalg.norm(self.h_w))
+            h_norm = compiled.norm(self.h_w)
             cap = c.wheel_capacity_Nms
             # a slew parks momentum in the wheels only for its duration: no dump start
             self.dumping = (h_norm > c.dump_start_fraction * cap and not g.slewing) or \

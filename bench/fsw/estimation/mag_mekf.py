@@ -280,6 +280,15 @@ def linearization_noise(b_pred_body: np.ndarray, P_att: np.ndarray) -> np.ndarra
 _NONE3 = np.zeros(3)  # stands for an absent optional vector in the compiled kernels
 
 
+def _in_time_order(t0_s: float, times_s: list[float]) -> bool:
+    """No time before the previous one (nor the first before t0) by more than 1e-9 s."""
+    for t in times_s:
+        if t - t0_s < -1e-9:
+            return False
+        t0_s = t
+    return True
+
+
 def _vec3(v) -> np.ndarray:
     return _NONE3 if v is None else np.asarray(v, dtype=float)
 
@@ -529,7 +538,7 @@ class MagMekf:
         times = np.asarray(times_s, dtype=float)
         if not times.size:
             return np.zeros((0, 3))
-        if times[0] - s.t_s < -1e-9 or np.any(np.diff(times) < -1e-9):
+        if not _in_time_order(s.t_s, times.tolist()):
             raise ValueError(f"readings at {times.tolist()} s are not in time order after "
                              f"the estimate's t = {s.t_s} s")
         if (r_eci_m is None) != (b_eci_T is None):

@@ -170,7 +170,7 @@ class Guidance:
         (approach speed ≤ √(2 α (θ − κ)), θ its angle to the Sun), or None if within."""
         b, cos_t = _boresight_and_cos(q, BORESIGHT_BODY, sun)
         towards = sun - cos_t * b  # tangent to the sphere, from the boresight to the Sun
-        n = float(np.linalg.norm(towards))
+        n = compiled.norm(towards)
         if n < 1e-9:
             return None
         u = towards / n
@@ -188,15 +188,15 @@ class Guidance:
         w_tgt_eci = _rate_between(q0, q1, dt_s)
         # a target moving faster than the slew rate (the keep-out edge swept round during a
         # near-crossing of the Sun) is chased by the limiter alone, without its rate
-        fast = float(np.linalg.norm(w_tgt_eci)) > self.c.slew_rate_radps
+        fast = compiled.norm(w_tgt_eci) > self.c.slew_rate_radps
         if fast:
             w_tgt_eci = np.zeros(3)
         if self.q_cmd is None:
             self.limiter.reset(q_eci_est, q0)
         elif fast:
             self.limiter.reset(self.q_cmd, q0, keep_speed=True)
-        elif self._q_tgt_prev is not None and float(np.linalg.norm(compiled.error_rotvec(
-                self._q_tgt_prev, q0))) > 2.0 * self.c.slew_rate_radps * dt_s:
+        elif self._q_tgt_prev is not None and compiled.norm(compiled.error_rotvec(
+                self._q_tgt_prev, q0)) > 2.0 * self.c.slew_rate_radps * dt_s:
             self.limiter.reset(self.q_cmd, q0)
         if self._braking:  # last cycle's rate was capped: go on from where it takes us
             self.limiter.reset(_advanced(self.q_cmd, self.w_cmd, dt_s), q0, keep_speed=True)
@@ -218,7 +218,7 @@ class Guidance:
             # acceleration limit, the command following the rate actually commanded
             dw = w - self.w_cmd
             lim = 1.05 * self.c.slew_accel_radps2 * dt_s
-            n = float(np.linalg.norm(dw))
+            n = compiled.norm(dw)
             if n > lim:
                 q = _advanced(self.q_cmd, self.w_cmd, dt_s)
                 w = self.w_cmd + dw * (lim / n)

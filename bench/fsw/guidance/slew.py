@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from bench.astro import compiled
 from bench.astro.quaternion import q_conj, q_from_rotvec, q_mul, q_rotate, q_to_rotvec
 
 
@@ -34,7 +35,7 @@ class SlewLimiter:
 
     @property
     def slewing(self) -> bool:
-        return float(np.linalg.norm(self.e_tgt)) > 0.0
+        return compiled.norm(self.e_tgt) > 0.0
 
     def reset(self, q_eci_cmd: np.ndarray, q_eci_tgt: np.ndarray, keep_speed: bool = False
               ) -> None:
@@ -47,7 +48,7 @@ class SlewLimiter:
     def step(self, q_eci_tgt: np.ndarray, w_tgt_eci_radps: np.ndarray, dt_s: float
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q_eci_cmd, w_cmd_eci, wdot_cmd_eci)`` for this cycle; advances by ``dt_s``."""
-        theta = float(np.linalg.norm(self.e_tgt))
+        theta = compiled.norm(self.e_tgt)
         if theta == 0.0:
             return q_eci_tgt, w_tgt_eci_radps, np.zeros(3)
         axis_eci = q_rotate(q_eci_tgt, self.e_tgt / theta)

@@ -38,7 +38,7 @@ def exclude_sun(q_eci_body: np.ndarray, boresight_body: np.ndarray, sun_eci_unit
     if cos_bs <= math.cos(keep_out_rad):
         return q_eci_body, False, None
     d = b - cos_bs * s
-    nd = float(np.linalg.norm(d))
+    nd = compiled.norm(d)
     if nd < _DEGENERATE:
         if push_prev_eci is not None:
             d = push_prev_eci - float(push_prev_eci @ s) * s
@@ -46,14 +46,14 @@ def exclude_sun(q_eci_body: np.ndarray, boresight_body: np.ndarray, sun_eci_unit
             e = np.zeros(3)
             e[int(np.argmin(np.abs(s)))] = 1.0
             d = cross3(s, e)
-        nd = float(np.linalg.norm(d))
+        nd = compiled.norm(d)
     d = d / nd
     b_new = math.cos(keep_out_rad) * s + math.sin(keep_out_rad) * d
     axis = cross3(b, b_new)
-    na = float(np.linalg.norm(axis))
+    na = compiled.norm(axis)
     if na < 1e-12:  # b on the Sun exactly: turn about d x s (its perpendicular)
         axis = cross3(s, d)
-        na = float(np.linalg.norm(axis))
+        na = compiled.norm(axis)
     angle = math.acos(min(1.0, max(-1.0, float(b @ b_new))))
     return q_mul(q_from_axis_angle(axis / na, angle), q_eci_body), True, d
 
