@@ -268,3 +268,46 @@ def _rotvec_z_to(u):
     """Rotation vector taking +z to the unit vector u (about z × u)."""
     axis = np.cross(Z, u)
     return axis / np.linalg.norm(axis) * math.acos(float(np.clip(Z @ u, -1.0, 1.0)))
+
+
+def test_compiled_brake_is_the_numpy_arithmetic():
+    """`guidance._braked` against `Guidance._brake_before_cone`'s numpy form up to commit
+    0986702, bit for bit: 20,000 attitudes, rates and Sun directions, a third of them with
+    the Sun 20-45 deg from the boresight, near the 20 deg keep-out edge where the cap acts."""
+    from bench.astro.vector import cross3
+    from bench.fsw.guidance.guidance import _braked
+
+    def reference(q, w, sun, accel, keep_out):
+        b = q_rotate(q, BORESIGHT_BODY)
+        cos_t = float(b @ sun)
+        towards = sun - cos_t * b
+        n = float(np.linalg.norm(towards))
+        if n < 1e-9:
+            return None
+        u = towards / n
+        approach = float(cross3(w, b) @ u)
+        theta = math.acos(min(1.0, max(-1.0, cos_t)))
+        allowed = math.sqrt(2.0 * accel * max(0.0, theta - keep_out))
+        if approach <= allowed:
+            return None
+        return w - (approach - allowed) * cross3(b, u)
+
+    rng = np.random.default_rng(12)
+    capped = 0
+    for i in range(20000):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        if i % 3:
+            sun = rng.normal(size=3)
+        else:  # near the cone: the Sun 20-45 deg from the boresight
+            b = q_rotate(q, BORESIGHT_BODY)
+            e = np.cross(b, rng.normal(size=3))
+            sun = q_rotate(q_from_rotvec(e / np.linalg.norm(e) * rng.uniform(20, 45) * DEG), b)
+        sun /= np.linalg.norm(sun)
+        w = rng.normal(size=3) * 0.01
+        want = reference(q, w, sun, 8e-4, 20 * DEG)
+        is_capped, got = _braked(q, w, sun, BORESIGHT_BODY, 8e-4, 20 * DEG)
+        assert is_capped == (want is not None)
+        assert np.array_equal(got, w if want is None else want)
+        capped += is_capped
+    assert capped > 500  # the cap acted on ~4 % of them

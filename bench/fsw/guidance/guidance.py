@@ -168,18 +168,9 @@ class Guidance:
         """``w`` with the part that turns the boresight of ``q`` towards the Sun capped so
         that braking at the slew acceleration α stops it on the keep-out cone's edge
         (approach speed ≤ √(2 α (θ − κ)), θ its angle to the Sun), or None if within."""
-        b, cos_t = _boresight_and_cos(q, BORESIGHT_BODY, sun)
-        towards = sun - cos_t * b  # tangent to the sphere, from the boresight to the Sun
-        n = compiled.norm(towards)
-        if n < 1e-9:
-            return None
-        u = towards / n
-        approach = float(cross3(w, b) @ u)
-        theta = math.acos(min(1.0, max(-1.0, cos_t)))
-        allowed = math.sqrt(2.0 * self.c.slew_accel_radps2 * max(0.0, theta - self.c.keep_out_rad))
-        if approach <= allowed:
-            return None
-        return w - (approach - allowed) * cross3(b, u)
+        capped, w_capped = _braked(q, w, sun, BORESIGHT_BODY, self.c.slew_accel_radps2,
+                                   self.c.keep_out_rad)
+        return w_capped if capped else None
 
     def step(self, t_s: float, dt_s: float, q_eci_est: np.ndarray, geometry: Geometry
              ) -> GuidanceOutput:
@@ -241,6 +232,26 @@ def _lvlh_target(r_eci_m, v_eci_mps, q_lvlh_body, boresight_body, sun_eci_unit):
     the Sun (`sun_exclusion.exclude_sun`'s test) in one compiled call, the same doubles."""
     q = compiled.lvlh_attitude(r_eci_m, v_eci_mps, q_lvlh_body)
     return q, _boresight_and_cos(q, boresight_body, sun_eci_unit)[1]
+
+
+@njit(cache=True)
+def _braked(q, w, sun_eci_unit, boresight_body, accel_radps2, keep_out_rad):
+    """`Guidance._brake_before_cone`'s arithmetic, compiled (the same doubles as its numpy
+    form up to commit 0986702, tests/test_guidance.py): the boresight's tangent towards the
+    Sun û, the approach speed (ω × b)·û, the allowed √(2 α max(0, θ − κ)). Returns
+    (capped, ω with the approach capped; ω itself when not capped)."""
+    b, cos_t = _boresight_and_cos(q, boresight_body, sun_eci_unit)
+    towards = sun_eci_unit - cos_t * b  # tangent to the sphere, from the boresight to the Sun
+    n = compiled.norm(towards)
+    if n < 1e-9:
+        return False, w
+    u = towards / n
+    approach = compiled.cross3(w, b) @ u
+    theta = math.acos(min(1.0, max(-1.0, cos_t)))
+    allowed = math.sqrt(2.0 * accel_radps2 * max(0.0, theta - keep_out_rad))
+    if approach <= allowed:
+        return False, w
+    return True, w - (approach - allowed) * compiled.cross3(b, u)
 
 
 @njit(cache=True)
