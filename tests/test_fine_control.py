@@ -120,3 +120,18 @@ def test_grid_point_is_the_navigator_and_field_calls():
         assert np.array_equal(r, want_r) and np.array_equal(b, want_b) and scale == want_scale
         assert np.array_equal(kept_r, want_r) and np.array_equal(kept_b, want_b)
     assert fused > 250  # the full Earth model is due once a minute
+
+
+def test_body_attitudes_are_the_per_reading_products():
+    """`fine._body_attitudes` (a cycle's tracker readings through the mount at once) against
+    `bench.astro.quaternion.q_mul` per reading, bit for bit."""
+    from bench.astro.quaternion import q_mul
+    from bench.fsw.fine import _body_attitudes
+
+    rng = np.random.default_rng(5)
+    Q = rng.normal(size=(7, 4))
+    Q /= np.linalg.norm(Q, axis=1, keepdims=True)
+    q_mount = unit(rng, 4)
+    got = _body_attitudes(Q, q_mount)
+    for i in range(7):
+        assert np.array_equal(got[i], q_mul(Q[i], q_mount))

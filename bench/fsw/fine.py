@@ -245,15 +245,16 @@ class FineAdcs:
                 self.wheel_hdot_Nm = hdot
             self._tach_prev = (tach.t_s, h)
             self.h_w = h
-        # the valid readings in body axes (compiled.q_mul: bench.astro.quaternion's product)
-        readings = [(st.t_s, compiled.q_mul(np.asarray(st.q_eci_sensor, float),
-                                            self._q_st_body))
-                    for st in meas.star_tracker if st.valid]
-        if readings and self.mekf.state is None:
-            t0, q0 = readings.pop(0)
-            self.mekf.initialize(q0, np.zeros(3), t0)  # rate unknown: 0.5 deg/s
-        if readings:
-            self._update_attitudes(readings)
+        valid = [st for st in meas.star_tracker if st.valid]
+        if valid:
+            times = [st.t_s for st in valid]
+            q_body = _body_attitudes(np.array([st.q_eci_sensor for st in valid], dtype=float),
+                                     self._q_st_body)
+            if self.mekf.state is None:  # the first reading starts it, the rate unknown
+                self.mekf.initialize(q_body[0].copy(), np.zeros(3), times[0])  # (σ 0.5 deg/s)
+                times, q_body = times[1:], q_body[1:]
+            if times:
+                self._update_attitudes(times, q_body)
         if self.mekf.state is not None:
             self._propagate(t)
         for m in meas.sun_sensor:
@@ -289,15 +290,18 @@ class FineAdcs:
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.propagate(t, self.torque_est, self.h_w)
             return
-        r, b, scale = self._positions_and_fields([t])
-        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r[0], b_eci_T=b[0],
-                            torque_bias_scale=float(scale[0]))
+        k = math.floor(t / self.T + 1e-9)
+        if t / self.T - k < 1e-9:  # a whole cycle (the usual case): its grid point itself
+            r, b, scale = self._grid(k)
+        else:
+            rows = self._positions_and_fields([t])
+            r, b, scale = rows[0][0], rows[1][0], float(rows[2][0])
+        self.mekf.propagate(t, self.torque_est, self.h_w, r_eci_m=r, b_eci_T=b,
+                            torque_bias_scale=scale)
 
-    def _update_attitudes(self, readings: list[tuple[float, np.ndarray]]) -> None:
-        """The filter through the cycle's tracker readings (time, body attitude), each
-        propagated to and updated with, in one call (`MagMekf.update_attitudes`)."""
-        times = [t for t, _ in readings]
-        q_meas = np.array([q for _, q in readings])
+    def _update_attitudes(self, times: list[float], q_meas: np.ndarray) -> None:
+        """The filter through the cycle's tracker readings (times, body attitudes n x 4),
+        each propagated to and updated with, in one call (`MagMekf.update_attitudes`)."""
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.update_attitudes(times, q_meas, self.R_st_body, self.torque_est, self.h_w)
             return
@@ -510,6 +514,16 @@ def wheel_and_rod_law(q_eci_cmd, q_eci_body, w_body_radps, w_cmd_eci_radps,
 def _mean_motion(r: np.ndarray, v: np.ndarray) -> float:
     """Orbit rate |r × v|/|r|² (rad/s): the LVLH frame's."""
     return float(np.linalg.norm(cross3(r, v))) / float(r @ r)
+
+
+@njit(cache=True)
+def _body_attitudes(q_eci_sensor, q_sensor_body):
+    """Each row's ``q_eci_sensor ⊗ q_sensor_body`` (`compiled.q_mul`): the tracker's readings
+    as body attitudes through the nominal mount."""
+    out = np.empty_like(q_eci_sensor)
+    for i in range(q_eci_sensor.shape[0]):
+        out[i] = compiled.q_mul(q_eci_sensor[i], q_sensor_body)
+    return out
 
 
 @njit(cache=True)
