@@ -59,13 +59,12 @@ class OnboardField:
         key = (t_s, r.tobytes())
         if self._last is not None and self._last[0] == key:
             return self._last[1].copy()
-        if self._anchor_due(t_s):
+        turn = self.turn_kernel_args(t_s)
+        if turn is None:
             R = self.R_ecef_eci(t_s)
             b = R.T @ self.year.b_ecef_T(R @ r)
         else:
-            w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
-            b = _turned_field(w * (t_s - self._anchor[0]), self._anchor[1], r,
-                              *self._field_args)
+            b = _turned_field(turn[0], turn[1], r, *turn[2:])
         self._last = (key, b)
         return b.copy()
 

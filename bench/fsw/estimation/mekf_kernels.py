@@ -192,8 +192,9 @@ def row_pattern(A):
 @njit(cache=True)
 def sparse_rows_dot(A, count, cols, B, out):
     """out = A B over A's non-zero entries (`row_pattern`), each row a sum of B's rows in
-    column order. The error dynamics' F has six zero rows of twelve (the bias states' own
-    dynamics) and a third of the rest zero: a third of a dense product's multiplications."""
+    column order. The fine filter's F has six zero rows of twelve (the bias states' own
+    dynamics) and three of three entries: at most 45 of 144 entries, a third of a dense
+    product's multiplications."""
     m = B.shape[1]
     for i in range(A.shape[0]):
         for j in range(m):
