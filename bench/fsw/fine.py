@@ -290,8 +290,8 @@ class FineAdcs:
         if not self.nav.initialised:  # tracker before the first GPS fix: no position yet
             self.mekf.propagate(t, self.torque_est, self.h_w)
             return
-        k = math.floor(t / self.T + 1e-9)
-        if t / self.T - k < 1e-9:  # a whole cycle (the usual case): its grid point itself
+        k, w = self._cycle_of(t)
+        if w < 1e-9:  # a whole cycle (the usual case): its grid point itself
             r, b, scale = self._grid(k)
         else:
             rows = self._positions_and_fields([t])
@@ -321,14 +321,19 @@ class FineAdcs:
         one compiled call (`_between_rows`)."""
         ends = []
         for t in times:
-            k = math.floor(t / self.T + 1e-9)
-            w = t / self.T - k
+            k, w = self._cycle_of(t)
             g0 = self._grid(k)
             ends.append((w, g0, g0 if w < 1e-9 else self._grid(k + 1)))
         return _between_rows(np.array([e[0] for e in ends]),
                              np.array([e[1][0] for e in ends]), np.array([e[2][0] for e in ends]),
                              np.array([e[1][1] for e in ends]), np.array([e[2][1] for e in ends]),
                              np.array([e[1][2] for e in ends]), np.array([e[2][2] for e in ends]))
+
+    def _cycle_of(self, t: float) -> tuple[int, float]:
+        """The whole cycle k at or just before t (within 1e-9 of a cycle counts as on it) and
+        the fraction w of the cycle since it: ``t = (k + w) T``."""
+        k = math.floor(t / self.T + 1e-9)
+        return k, t / self.T - k
 
     def _grid(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
         """Onboard position, model field and torque-bias scale at the whole cycle k: the

@@ -35,6 +35,8 @@ class OnboardField:
         self._field_args = self.year.kernel_args()
         self._anchor: tuple[float, np.ndarray] | None = None
         self._last: tuple[tuple[float, bytes], np.ndarray] | None = None  # b_eci_T
+        # the onboard Earth model's rotation rate between full evaluations
+        self._w_earth = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
 
     def _anchor_due(self, t_s: float) -> bool:
         return self._anchor is None or abs(t_s - self._anchor[0]) > 60.0
@@ -48,8 +50,7 @@ class OnboardField:
             R = R_ecef_eci_gmst(e) if self.frame == "gmst" else R_ecef_eci(e)
             self._anchor = (t_s, R)
             return R
-        w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
-        return R3(w * (t_s - self._anchor[0])) @ self._anchor[1]
+        return R3(self._w_earth * (t_s - self._anchor[0])) @ self._anchor[1]
 
     def b_eci_T(self, t_s: float, r_eci_m: np.ndarray) -> np.ndarray:
         """Model field at onboard ECI position r (onboard frame), T. The last answer is kept:
@@ -75,8 +76,7 @@ class OnboardField:
         with `keep`."""
         if self._anchor_due(t_s):
             return None
-        w = W_EARTH_RADPS if self.frame == "gmst" else W_EARTH_ERA_RADPS
-        return (w * (t_s - self._anchor[0]), self._anchor[1], *self._field_args)
+        return (self._w_earth * (t_s - self._anchor[0]), self._anchor[1], *self._field_args)
 
     def keep(self, t_s: float, r_eci_m: np.ndarray, b_eci_T: np.ndarray) -> None:
         """The field at (t_s, r) computed from `turn_kernel_args`, kept as `b_eci_T`'s last

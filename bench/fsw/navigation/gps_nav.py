@@ -241,13 +241,7 @@ class GpsNavigator:
         if hit is None:
             r, v, _ = propagate_state(self.r_eci_m, self.v_eci_mps, None, t_s - self.t_s,
                                       self.config)
-            hit = self._keep(t_s, r, v)
-        return hit
-
-    def _keep(self, t_s: float, r: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if len(self._cache) > 8:  # the flight software asks for a few instants a cycle
-            self._cache.clear()
-        hit = self._cache[t_s] = (r, v)
+            hit = self.keep_state(t_s, r, v)
         return hit
 
     def state_kernel_args(self, t_s: float) -> tuple | None:
@@ -262,6 +256,11 @@ class GpsNavigator:
         return (self.r_eci_m, self.v_eci_mps, float(t_s - self.t_s), self.config.max_step_s,
                 *self._earth(t_s))
 
-    def keep_state(self, t_s: float, r_eci_m: np.ndarray, v_eci_mps: np.ndarray) -> None:
-        """The state at t_s computed from `state_kernel_args`, kept as `state_at`'s."""
-        self._keep(t_s, r_eci_m, v_eci_mps)
+    def keep_state(self, t_s: float, r_eci_m: np.ndarray, v_eci_mps: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Keep the state at t_s as `state_at`'s (`_state`'s own, or one computed from
+        `state_kernel_args`); returns the kept pair."""
+        if len(self._cache) > 8:  # the flight software asks for a few instants a cycle
+            self._cache.clear()
+        hit = self._cache[t_s] = (r_eci_m, v_eci_mps)
+        return hit
