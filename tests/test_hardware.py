@@ -922,7 +922,8 @@ def test_star_tracker_geometry_and_reading_equal_their_python_definitions_bit_fo
 def test_magnetometer_field_chain_equals_its_python_definition_bit_for_bit():
     """The magnetometer's compiled field chain (`magnetometer._sensed`) against the Python
     expressions it replaced (Earth field rotated into the body, the rods' dipole fields,
-    coupling, scale/misalignment, bias, bias jump): the same doubles."""
+    coupling, scale/misalignment, bias, bias jump): the same doubles; and the one-call
+    sample (`_reading`) against `_sensed`, the noise and `_digitised`."""
     from bench.astro.quaternion import q_conj, q_rotate
     from bench.hardware import magnetometer as mm
     geometry = mm.rod_geometry_from_model()
@@ -954,11 +955,20 @@ def test_magnetometer_field_chain_equals_its_python_definition_bit_for_bit():
                          geometry.magnetometer_pos_body_m, C, bool(k % 2), True, M, bias, jump)
         for g, w in zip(got, (earth, b_true, M @ b_true + bias + jump), strict=True):
             assert np.array_equal(g, w)
+        # the one-call sample: `_sensed`, noise, `_digitised`, the same doubles
+        noise, normals = (50e-9, rng.normal(size=3)) if k % 4 else (0.0, np.zeros(3))
+        sample = mm._reading(q, b_eci, moments, geometry.rod_pos_body_m,
+                             geometry.rod_axis_body, geometry.magnetometer_pos_body_m, C,
+                             bool(k % 2), True, M, bias, jump, noise, normals, 1e-4, 16,
+                             2e-4 / 2**16)
+        b = got[2] + noise * normals if noise > 0.0 else got[2]
+        want = (*got[:2], *mm._digitised(b, 1e-4, 16, 2e-4 / 2**16))
+        assert all(np.array_equal(g, w) for g, w in zip(sample, want, strict=True))
 
 
 def test_gps_arithmetic_equals_its_numpy_definition_bit_for_bit():
     """The GPS model's compiled pieces (`gps._ecef_state`, `_gauss_markov`, `_fix`) against
-    the numpy expressions they replaced: the same doubles."""
+    the numpy expressions they replaced, and `_sample` against the pieces: the same doubles."""
     from bench.astro.frames import w_ecef_eci_radps
     from bench.hardware import gps as gm
     rng = np.random.default_rng(9)
@@ -980,6 +990,12 @@ def test_gps_arithmetic_equals_its_numpy_definition_bit_for_bit():
         rf, vf = gm._fix(r, v, b[0], b[1], b[2], b[3], e)
         assert np.array_equal(rf, r + b[0] + b[1] + e[:3])
         assert np.array_equal(vf, v + b[2] + b[3] + e[3:])
+        # the one-call sample: the same doubles as the pieces, white and Gauss-Markov
+        for white in (True, False):
+            got = gm._sample(R, r_eci, v_eci, gm._W_ECEF, e, white, phi, sigma, w, *b)
+            e_ref = sigma * w if white else gm._gauss_markov(e, phi, sigma, w)
+            want = (r, v, e_ref, *gm._fix(r, v, *b, e_ref))
+            assert all(np.array_equal(g, x) for g, x in zip(got, want, strict=True))
 
 
 def test_magnetometer_digitisation_equals_numpy_clip_and_round_bit_for_bit():

@@ -44,7 +44,6 @@ from numba import njit
 from bench.astro import compiled
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh
-from bench.astro.quaternion import error_angles_321
 from bench.astro.time import Epoch
 from bench.astro.vector import cross3, max_abs, nan_max
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
@@ -472,7 +471,7 @@ class CoarseAdcs:
         c = self.c
         if c.hold_law != "periodic_lqr":
             return
-        err = max_abs(error_angles_321(q_ref, q_est))
+        err = max_abs(compiled.error_angles_321(q_ref, q_est))  # both the filter's arrays
         if self.holding:
             self.holding = err < c.hold_exit_deg * DEG
             if not self.holding:

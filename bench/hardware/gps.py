@@ -90,21 +90,17 @@ class Gps(SensorModel):
     def power_off(self) -> None:
         self._t_on = None
 
-    def _errors(self, t_s: float) -> np.ndarray:
+    def _measure(self, truth: Truth):
         c = self.config
         w = self._normals(6)
-        if c.correlation_time_s <= 0.0 or self._e is None:
-            e = self._sigma * w
-        else:
-            phi = math.exp(-max(0.0, t_s - self._t_prev) / c.correlation_time_s)
-            e = _gauss_markov(self._e, phi, self._sigma, w)
-        self._e, self._t_prev = e, t_s
-        return e
-
-    def _measure(self, truth: Truth):
-        r, v = _ecef_state(np.asarray(truth.R_ecef_eci, dtype=float), truth.r_eci_m,
-                           truth.v_eci_mps, _W_ECEF)
-        e = self._errors(truth.t_s)
+        white = c.correlation_time_s <= 0.0 or self._e is None
+        phi = 0.0 if white else \
+            math.exp(-max(0.0, truth.t_s - self._t_prev) / c.correlation_time_s)
+        r, v, e, r_fix, v_fix = _sample(
+            np.asarray(truth.R_ecef_eci, dtype=float), truth.r_eci_m, truth.v_eci_mps, _W_ECEF,
+            _NO_ERROR if white else self._e, white, phi, self._sigma, w, self._bias_r,
+            self._bias_jump, self._bias_v, self._bias_jump_v)
+        self._e, self._t_prev = e, truth.t_s
         truth_values = {"r_ecef_m": r, "v_ecef_mps": v}
         if self._t_on is None or truth.t_s < self._t_on - TIME_TOL_S:
             status = Status.OFF
@@ -114,8 +110,6 @@ class Gps(SensorModel):
             status = Status.OK
         if status is not Status.OK:
             return self._invalid(GpsFix(truth.t_s, r, v, False)), truth_values, status
-        r_fix, v_fix = _fix(r, v, self._bias_r, self._bias_jump, self._bias_v,
-                            self._bias_jump_v, e)
         return GpsFix(truth.t_s, r_fix, v_fix, True), truth_values, status
 
     def _invalid(self, message: GpsFix) -> GpsFix:
@@ -133,6 +127,7 @@ class Gps(SensorModel):
 
 
 _W_ECEF = np.array(w_ecef_eci_radps, dtype=float)
+_NO_ERROR = np.zeros(6)  # no previous error (white errors, or the first sample)
 
 
 @njit(cache=True)
@@ -153,3 +148,15 @@ def _gauss_markov(e, phi, sigma, w):
 def _fix(r, v, bias_r, jump_r, bias_v, jump_v, e):
     """The reported fix: truth + bias + bias jump + error, position and velocity."""
     return r + bias_r + jump_r + e[:3], v + bias_v + jump_v + e[3:]
+
+
+@njit(cache=True)
+def _sample(R, r_eci, v_eci, w, e_prev, white, phi, sigma, normals, bias_r, jump_r, bias_v,
+            jump_v):
+    """One sample in one compiled call: the true ECEF state (`_ecef_state`), the error
+    (white ``σ w``, else the Gauss-Markov step from e_prev, `_gauss_markov`) and the fix
+    (`_fix`): (r, v, e, r_fix, v_fix)."""
+    r, v = _ecef_state(R, r_eci, v_eci, w)
+    e = sigma * normals if white else _gauss_markov(e_prev, phi, sigma, normals)
+    r_fix, v_fix = _fix(r, v, bias_r, jump_r, bias_v, jump_v, e)
+    return r, v, e, r_fix, v_fix

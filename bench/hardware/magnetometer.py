@@ -173,6 +173,21 @@ def _digitised(b, range_T, adc_bits, lsb_T):
     return out, saturated
 
 
+@njit(cache=True)
+def _reading(q_eci_body, b_eci_T, rod_moments, rod_pos, rod_axis, mag_pos, coupling, coupled,
+             contaminated, scale_misalignment, bias_T, bias_jump_T, noise_T, normals, range_T,
+             adc_bits, lsb_T):
+    """A sample in one compiled call: `_sensed`, plus ``noise_T`` times the normals if it is
+    > 0, then `_digitised`: (earth, b_true, reading, saturated)."""
+    earth, b_true, b = _sensed(q_eci_body, b_eci_T, rod_moments, rod_pos, rod_axis, mag_pos,
+                               coupling, coupled, contaminated, scale_misalignment, bias_T,
+                               bias_jump_T)
+    if noise_T > 0.0:
+        b = b + noise_T * normals
+    reading, saturated = _digitised(b, range_T, adc_bits, lsb_T)
+    return earth, b_true, reading, saturated
+
+
 class Magnetometer(SensorModel):
     """MAG-3 model: ``Magnetometer(config, rng, geometry=None)`` (geometry from the model).
 
@@ -192,14 +207,13 @@ class Magnetometer(SensorModel):
 
     def _measure(self, truth: Truth):
         c, g = self.config, self.geometry
-        earth, b_true, b = _sensed(
+        earth, b_true, b, saturated = _reading(
             truth.q_eci_body, truth.b_eci_T,
             np.asarray(truth.rod_moment_body_Am2, dtype=float) if c.rod_contamination
             else _NO_MOMENT, g.rod_pos_body_m, g.rod_axis_body, g.magnetometer_pos_body_m,
-            self._C, self._coupled, c.rod_contamination, self._M, self._bias, self._bias_jump)
-        if c.noise_T > 0.0:
-            b = b + c.noise_T * self._normals(3)
-        b, saturated = _digitised(b, c.range_T, c.adc_bits, c.lsb_T)
+            self._C, self._coupled, c.rod_contamination, self._M, self._bias, self._bias_jump,
+            c.noise_T, self._normals(3) if c.noise_T > 0.0 else _NO_MOMENT, c.range_T,
+            c.adc_bits, c.lsb_T)
         msg = MagnetometerReading(t_s=truth.t_s, b_sensor_T=b, valid=True)
         return msg, {"b_sensor_T": b_true, "earth_b_sensor_T": earth,
                      "saturated": saturated}, Status.OK

@@ -198,7 +198,8 @@ class TorqueRods:
         c = self.config
         if c.pwm_period_s > 0.0:
             return c.power_full_W * float(np.sum(self._duty))
-        return c.power_full_W * float(np.sum((self._m / c.max_dipole_Am2) ** 2))
+        x, y, z = (m / c.max_dipole_Am2 for m in self._m.tolist())
+        return c.power_full_W * ((x * x + y * y) + z * z)  # np.sum's order for three terms
 
     # ---- faults --------------------------------------------------------------------------
 

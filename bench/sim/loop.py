@@ -30,8 +30,7 @@ import numpy as np
 
 from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS
-from bench.astro.frames import R_eci_lvlh
-from bench.astro.quaternion import R_to_q, error_angles_321, q_to_R
+from bench.astro.quaternion import error_angles_321
 from bench.astro.vector import cross3, floats
 from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
@@ -293,16 +292,16 @@ class Simulation:
         p.forward()
         truth = self._truth(t_s)
         q, r, v = truth.q_eci_body, truth.r_eci_m, truth.v_eci_mps
-        R_eci_body = q_to_R(q)
+        R_eci_body = compiled.q_to_R(q)  # the compiled forms: the same arithmetic, less overhead
         tau_gravity_body = p.gravity_torque_about_com_body_Nm()
         env = self.env_stage.sample
         d = env.disturbances
         b_body = R_eci_body.T @ truth.b_eci_T
         sun_dir = truth.sun_eci_m - r
-        sun_dir = sun_dir / np.linalg.norm(sun_dir)
+        sun_dir = sun_dir / compiled.norm(sun_dir)
         wheels, rods = self.devices.wheels, self.devices.rods
         ws = truth.wheel_speed_radps
-        q_lvlh = R_to_q(R_eci_lvlh(r, v))
+        q_lvlh = compiled.R_to_q(compiled.R_eci_lvlh(r, v))
         x = {
             "t_s": t_s, "r_eci_m": r, "v_eci_mps": v, "q_eci_body": q,
             "w_body_radps": truth.w_body_radps, "wheel_speed_radps": ws,
@@ -328,7 +327,7 @@ class Simulation:
             "ideal_torque_cmd_Nm": NAN3 if self.commands.ideal_torque_body_Nm is None else
             np.asarray(self.commands.ideal_torque_body_Nm, dtype=float),
             "mode": self.mode,
-            "att_err_321_rad": error_angles_321(q_lvlh, q),
+            "att_err_321_rad": compiled.error_angles_321(q_lvlh, q),
             "ref_err_321_rad": NAN3 if self.commands.q_ref_eci_body is None else
             error_angles_321(np.asarray(self.commands.q_ref_eci_body, dtype=float), q),
             "guidance_flags": " ".join(self.commands.flags),
@@ -392,8 +391,8 @@ class Simulation:
             R, r, v = truth.R_ecef_eci, truth.r_eci_m, truth.v_eci_mps
             r_ecef = R @ r
             v_ecef = R @ v - cross3(W_EARTH_ECEF_RADPS, r_ecef)
-            x["nav_pos_err_m"] = float(np.linalg.norm(est.r_ecef_m - r_ecef))
-            x["nav_vel_err_mps"] = float(np.linalg.norm(est.v_ecef_mps - v_ecef))
+            x["nav_pos_err_m"] = compiled.norm(est.r_ecef_m - r_ecef)
+            x["nav_vel_err_mps"] = compiled.norm(est.v_ecef_mps - v_ecef)
         return x
 
     def _write_telemetry(self, t_s: float, x: dict) -> None:
