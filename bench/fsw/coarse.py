@@ -45,7 +45,7 @@ from bench.astro import compiled
 from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh
 from bench.astro.time import Epoch
-from bench.astro.vector import cross3, max_abs, nan_max
+from bench.astro.vector import max_abs, nan_max
 from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
@@ -237,6 +237,7 @@ class CoarseAdcs:
         self._point_noise = (None if c.filter_torque_noise_point_Nm is None else
                              c.filter_torque_noise_point_Nm / float(np.max(np.diag(J))))
         self._noise_switched = False
+        self._m_cal = np.array(c.residual_dipole_Am2, dtype=float)  # the ground calibration
 
     def command_mode(self, mode: str) -> None:
         self.modes = _ModeState(mode)
@@ -434,7 +435,7 @@ class CoarseAdcs:
             self._update_hold(q_ref, st.q_eci_body, rate_rel)
             if self.holding:
                 m_law = -self._hold_gain(t, r, v) @ np.concatenate((angle_vec, rate_rel))
-                ideal = cross3(m_law, b_body) * self._duty()
+                ideal = compiled.cross3(m_law, b_body) * self._duty()
             else:
                 if self.K_lqr is not None:
                     ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
@@ -448,7 +449,7 @@ class CoarseAdcs:
             m_ff = np.zeros(3)
             if c.cancel_residual_dipole:
                 # the rods act for `duty` of the cycle, the residual dipole all of it
-                m_cal = np.asarray(c.residual_dipole_Am2, dtype=float)
+                m_cal = self._m_cal
                 if c.cancel_dipole_error and self.mekf.config.dipole_slice is not None:
                     m_cal = m_cal + st.dipole_error_Am2
                 m_ff = -m_cal / self._duty()
@@ -459,7 +460,7 @@ class CoarseAdcs:
                 dipole = bdot_dipole(self.prev.b_body_T, self.last.b_body_T, dt, self.k_bdot,
                                      c.m_max_Am2)
         b_now = self.last.b_body_T if self.last is not None else np.zeros(3)
-        self.torque_est = cross3(dipole, b_now) * self._duty()
+        self.torque_est = compiled.cross3(dipole, b_now) * self._duty()
         return Commands(dipole_body_Am2=dipole, wheel_torque_Nm=np.zeros(3),
                         rod_on_s=c.actuation_s if c.time_sharing else None,
                         mode=self.modes.mode, estimate=self._estimate(t),

@@ -70,6 +70,10 @@ class TorqueRodConfig:
         object.__setattr__(self, "saturation", Saturation(self.saturation))
 
 
+_NO_DUTY = np.zeros(3)  # the duties without PWM (read only)
+_NO_DUTY.flags.writeable = False
+
+
 @njit(cache=True)
 def _target(m_cmd, m_max, clip, pwm, pwm_levels, reversed_, dead):
     """`TorqueRods.target_for` before stuck rods, compiled: the limit ±m_max per axis
@@ -109,6 +113,9 @@ class TorqueRods:
         self._dead = np.zeros(3, dtype=bool)
         self._reversed = np.zeros(3, dtype=bool)
         self._stuck: dict[int, float] = {}
+        # `_target`'s arguments from the (frozen) config
+        self._limits = (config.max_dipole_Am2, config.saturation is Saturation.CLIP,
+                        config.pwm_period_s > 0.0, config.pwm_levels)
 
     # ---- state ---------------------------------------------------------------------------
 
@@ -146,9 +153,7 @@ class TorqueRods:
         return self._target_of(vec(m_cmd_body_Am2, 3, "dipole command"))
 
     def _target_of(self, m_cmd: np.ndarray) -> np.ndarray:
-        c = self.config
-        m = _target(m_cmd, c.max_dipole_Am2, c.saturation is Saturation.CLIP,
-                    c.pwm_period_s > 0.0, c.pwm_levels, self._reversed, self._dead)
+        m = _target(m_cmd, *self._limits, self._reversed, self._dead)
         for axis, held in self._stuck.items():
             m[axis] = held
         return m
@@ -156,7 +161,7 @@ class TorqueRods:
     def _update_target(self) -> None:
         c = self.config
         self._target = m = self._target_of(self._cmd)  # the command is checked already
-        self._duty = np.abs(m) / c.max_dipole_Am2 if c.pwm_period_s > 0.0 else np.zeros(3)
+        self._duty = np.abs(m) / c.max_dipole_Am2 if c.pwm_period_s > 0.0 else _NO_DUTY
 
     def moment_after(self, dt_s: float) -> np.ndarray:
         """The moment after ``dt_s`` with the present target (no state change)."""
