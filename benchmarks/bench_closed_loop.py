@@ -6,10 +6,13 @@ Run: .venv/bin/python benchmarks/bench_closed_loop.py [--hours 3] [--repeats 3] 
 
 Scenarios (issue 7 items 3 and 4): `fine_nadir_v1` (star tracker 5 Hz, MEKF, GPS navigation,
 guidance, wheels, rods), `coarse_detumble_v1` (B-dot, rods, magnetometer), `coarse_pointing_v1`
-(magnetometer MEKF, rod PD). Prints the median wall time and real-time factor of each, and
-with --stages where each run's wall time goes (timers around the loop's stages, no profiler:
-one more run per scenario), with --profile the top of a cProfile of the fine run. The machine
-is shared: quote medians.
+(magnetometer MEKF, rod PD). Prints the median wall time and real-time factor of each and,
+as a figure of the run against the host's speed at that moment, its wall time per simulated
+second in bare `mj_step`s of the same model (`bench_plant.bare_run`, timed after each
+repeat): the run's cost in the cheapest physics step the host can take, which moves far
+less between hosts and hours than the real-time factor. With --stages where each run's
+wall time goes (timers around the loop's stages, no profiler: one more run per scenario),
+with --profile the top of a cProfile of the fine run. The machine is shared: quote medians.
 """
 
 import argparse
@@ -20,6 +23,8 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+
+from bench_plant import bare_run
 
 from bench.scenario.loader import load_scenario
 from bench.sim import actuation, loop
@@ -88,12 +93,19 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true")
     a = ap.parse_args()
     duration = a.hours * 3600.0
-    print(f"{'scenario':20s} {'median wall':>12s} {'real time x':>12s}  repeats")
+    print(f"{'scenario':20s} {'median wall':>12s} {'real time x':>12s} "
+          f"{'bare steps/s':>13s}  repeats")
+    bare_hours = 0.5  # 18,000 steps, ~0.15 s
     for name in NAMES:
-        walls = [one_run(name, duration) for _ in range(a.repeats)]
-        med = statistics.median(walls)
-        print(f"{name:20s} {med:10.1f} s {duration / med:12.0f}  "
-              + ", ".join(f"{w:.1f}" for w in walls))
+        walls, step_s = [], []
+        for _ in range(a.repeats):
+            walls.append(one_run(name, duration))
+            wall, steps = bare_run(bare_hours)
+            step_s.append(wall / steps)
+        med, step = statistics.median(walls), statistics.median(step_s)
+        print(f"{name:20s} {med:10.1f} s {duration / med:12.0f} {med / duration / step:13.0f}  "
+              + ", ".join(f"{w:.1f}" for w in walls)
+              + f"  (bare mj_step {step * 1e6:.2f} us)")
     if a.stages:
         for name in NAMES:
             stage_split(name, duration)

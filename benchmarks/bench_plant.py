@@ -32,7 +32,9 @@ def _plant_run(hours: float) -> float:
     return wall
 
 
-def _bare_run(hours: float) -> float:
+def bare_run(hours: float) -> tuple[float, int]:
+    """Wall time (s) and number of steps of `hours` of bare `mj_step` on the Prox-1 model
+    (no callback)."""
     plant = Plant(gravity=GravityConfig())
     plant.reset_keyframe()
     m, d = plant.model, plant.data
@@ -45,7 +47,7 @@ def _bare_run(hours: float) -> float:
     finally:
         mujoco.set_mjcb_passive(gk.CALLBACK.ctypes)
     plant.close()
-    return wall
+    return wall, n
 
 
 def main() -> None:
@@ -57,7 +59,7 @@ def main() -> None:
     plant_walls, bare_walls = [], []
     for _ in range(args.repeats):
         plant_walls.append(_plant_run(args.hours))
-        bare_walls.append(_bare_run(args.hours))
+        bare_walls.append(bare_run(args.hours)[0])
     steps = args.hours * 3600 / 0.1
     wp, wb = statistics.median(plant_walls), statistics.median(bare_walls)
     ratios = [p / b for p, b in zip(plant_walls, bare_walls, strict=True)]
