@@ -40,6 +40,7 @@ from bench.sim import names
 # at 4π·1e-7; the difference is 5.5e-10 relative).
 MU0_OVER_4PI = 1.25663706212e-6 / (4.0 * math.pi)
 _NO_MOMENT = np.zeros(3)  # the rods' moments when their field is not modelled
+_NO_NOISE = np.zeros(3)  # the normals when the noise is off
 
 _I3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _Z3 = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
@@ -212,7 +213,7 @@ class Magnetometer(SensorModel):
             np.asarray(truth.rod_moment_body_Am2, dtype=float) if c.rod_contamination
             else _NO_MOMENT, g.rod_pos_body_m, g.rod_axis_body, g.magnetometer_pos_body_m,
             self._C, self._coupled, c.rod_contamination, self._M, self._bias, self._bias_jump,
-            c.noise_T, self._normals(3) if c.noise_T > 0.0 else _NO_MOMENT, c.range_T,
+            c.noise_T, self._normals(3) if c.noise_T > 0.0 else _NO_NOISE, c.range_T,
             c.adc_bits, c.lsb_T)
         msg = MagnetometerReading(t_s=truth.t_s, b_sensor_T=b, valid=True)
         return msg, {"b_sensor_T": b_true, "earth_b_sensor_T": earth,
