@@ -59,8 +59,8 @@ def main() -> None:
     plant_walls, bare_walls = [], []
     for _ in range(args.repeats):
         plant_walls.append(_plant_run(args.hours))
-        bare_walls.append(bare_run(args.hours)[0])
-    steps = args.hours * 3600 / 0.1
+        wall, steps = bare_run(args.hours)  # the same model and hours as the plant's
+        bare_walls.append(wall)
     wp, wb = statistics.median(plant_walls), statistics.median(bare_walls)
     ratios = [p / b for p, b in zip(plant_walls, bare_walls, strict=True)]
     print(f"simulated: {args.hours:g} h at 0.1 s RK4 ({steps:.0f} steps), "
