@@ -68,9 +68,12 @@ from bench.hardware.common import (
     RPM_RADPS,
     DelayLine,
     angle_between,
+    default_mount,
 )
 from bench.hardware.gps import CHI3_P95
 from bench.hardware.magnetometer import MU0_OVER_4PI, rod_field_body_T
+from bench.hardware.truth import TruthRows
+from bench.sim import names
 
 N = 10_000
 AU_M = 1.495978707e11
@@ -708,6 +711,100 @@ def test_same_seed_same_samples(name):
 
     np.testing.assert_array_equal(run(42), run(42))
     assert not np.array_equal(run(42), run(43))
+
+
+class _Environment:
+    """What a `Truth` between stops reads its field and Earth rotation from (the test's)."""
+
+    def __init__(self, tr: Truth):
+        self._b, self._R = tr.b_eci_T, tr.R_ecef_eci
+
+    def b_eci_at(self, t_s):
+        return self._b * (1.0 + 1e-3 * t_s)
+
+    def R_ecef_eci_at(self, t_s):
+        return self._R
+
+
+def _rows(name: str, t0_s: float, n: int, sun_ahead=False, earth_ahead=False) -> TruthRows:
+    """n instants at 10 Hz from t0_s around the sensor's test truth, every field moving:
+    the attitude turning at 0.9 deg/s (1.5 deg/s, over the tracker's limit, in 50.0-50.5 s
+    of each minute) about a tilted axis; the orbit, wheels, rods and CubeSat moving too.
+    ``sun_ahead``: the Sun 10 deg from the tracker's boresight at t0_s; ``earth_ahead``: the
+    position reversed, so that the boresight looks at the Earth."""
+    _, tr = SENSORS[name]()
+    t = t0_s + 0.1 * np.arange(n)
+    fast = (t % 60.0 >= 50.0) & (t % 60.0 < 50.5)
+    rate = np.where(fast, 1.5, 0.9) * DEG_RAD
+    axis = np.array([0.3, -0.4, 0.866]) / np.linalg.norm([0.3, -0.4, 0.866])
+    q = np.array([q_mul(tr.q_eci_body, q_from_axis_angle(axis, a)) for a in rate * t])
+    nu = V0_MPS / R0_M * t
+    orbit = np.stack([np.cos(nu), np.sin(nu), 0.2 * np.sin(nu)], axis=1)
+    r = -R0_M * orbit if earth_ahead else R0_M * orbit
+    cube = None if tr.r_cubesat_eci_m is None else \
+        r + (tr.r_cubesat_eci_m - tr.r_eci_m) + np.outer(t - t0_s, [0.0, 0.3, 0.1])
+    sun = tr.sun_eci_m
+    if sun_ahead:
+        boresight = q_rotate(q[0], default_mount(names.STAR_TRACKER_SITE).boresight_body)
+        sun = r[0] + AU_M * q_rotate(q_from_axis_angle(Y, math.radians(10.0)), boresight)
+    return TruthRows(
+        t_s=t.tolist(), r_eci_m=r, v_eci_mps=V0_MPS * np.stack([-orbit[:, 1], orbit[:, 0],
+                                                               orbit[:, 2]], axis=1),
+        q_eci_body=q, w_body_radps=np.outer(rate, axis),
+        wheel_speed_radps=tr.wheel_speed_radps + np.outer(t, [3.0, -2.0, 0.5]),
+        rod_moment_body_Am2=np.outer(np.sin(t), [1.0, 2.0, -1.0]), r_cubesat_eci_m=cube,
+        sun_eci_m=sun, sunlit=tr.sunlit, environment=_Environment(tr))
+
+
+def _same(a, b) -> bool:
+    """Equal bit for bit, NaN equal to NaN (messages, records and their fields)."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if hasattr(a, "__dataclass_fields__"):
+        return type(a) is type(b) and _same(vars(a), vars(b))
+    if isinstance(a, (np.ndarray, float)) or isinstance(b, (np.ndarray, float)):
+        return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+    return a == b
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.2])
+@pytest.mark.parametrize("name", SENSORS)
+def test_sample_rows_is_sample_at_each_row_bit_for_bit(name, latency):
+    """`SensorModel.sample_rows` (the loop's call between its stops; the tachometers' and
+    tracker's in one compiled call) against `sample` at each row, on two sensors of one
+    seed: 50 runs of 9 instants (past a block of drawn noise; the tracker through warm-up,
+    acquisition, rate, sun and Earth exclusion and reacquisition), with a dropout, a stuck
+    spell and a bias jump on the way; each message and each run's last record equal bit for
+    bit. With latency every row goes through the delay line."""
+    def make():
+        sensor, _ = SENSORS[name]()
+        return type(sensor)(replace(type(sensor.config)(), latency_s=latency),
+                            np.random.default_rng(11))
+
+    one, rows_at_once = make(), make()
+    statuses = set()
+    for run in range(50):
+        rows = _rows(name, 20.0 + 0.9 * run, 9, sun_ahead=run in (38, 39),
+                     earth_ahead=run in (42, 43))
+        if run in (10, 15, 20, 30):
+            for s in (one, rows_at_once):
+                s.inject_fault({10: "dropout", 15: "clear", 20: "stuck", 30: "clear"}[run])
+        if run == 35:
+            bias = 0.01 if name == "sun_sensor" else np.full(3, 1e-4)
+            for s in (one, rows_at_once):
+                s.inject_fault("bias_jump", **({"bias": bias} if name != "gps" else
+                                               {"bias": np.full(3, 10.0)}))
+        expected = []
+        for i in range(len(rows)):
+            expected.append(one.sample(rows.at(i)))
+            statuses.add(one.truth_and_measured().status)
+        expected = [m for m in expected if m is not None]
+        got = rows_at_once.sample_rows(rows)
+        assert len(got) == len(expected) and all(map(_same, got, expected)), (name, run)
+        assert _same(rows_at_once.truth_and_measured(), one.truth_and_measured()), (name, run)
+    if name == "star_tracker" and latency == 0.0:  # the rows went through every state
+        assert {Status.WARMING_UP, Status.ACQUIRING, Status.OK, Status.RATE, Status.SUN,
+                Status.EARTH, Status.DROPOUT, Status.STUCK} <= statuses
 
 
 def test_constructor_checks():

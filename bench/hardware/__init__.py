@@ -1,8 +1,9 @@
 """Sensor and actuator models (DESIGN §3: sensors -> flight software -> actuators).
 
 Sensors are built as ``Sensor(config, rng, geometry...)`` and sampled with
-``sample(truth) -> message | None`` (common.py: latency, faults, the log record); actuators
-turn commands into the torques the plant applies. One model per file; defaults, their
+``sample(truth) -> message | None`` (common.py: latency, faults, the log record), or
+``sample_rows(rows)`` for many instants at once; actuators turn commands into the torques
+the plant applies. One model per file; defaults, their
 sources and the validating tests are listed in docs/hardware.md.
 """
 
@@ -20,7 +21,7 @@ from bench.hardware.star_tracker import StarTracker, StarTrackerConfig
 from bench.hardware.sun_sensor import SunSensor, SunSensorConfig
 from bench.hardware.target_los import TargetLos, TargetLosConfig
 from bench.hardware.torque_rods import RodFault, Saturation, TorqueRodConfig, TorqueRods
-from bench.hardware.truth import Truth
+from bench.hardware.truth import Truth, TruthRows
 from bench.hardware.wheel_tach import WheelTach, WheelTachConfig
 
 __all__ = [
@@ -46,6 +47,7 @@ __all__ = [
     "TorqueRodConfig",
     "TorqueRods",
     "Truth",
+    "TruthRows",
     "WheelFault",
     "WheelTach",
     "WheelTachConfig",

@@ -201,10 +201,15 @@ class DelayLine:
             newest = self._queue.popleft()[1]
         return newest
 
+    @property
+    def passes(self) -> bool:
+        """No latency and nothing in flight: `deliver` returns each message as it is."""
+        return self.latency_s == 0.0 and not self._queue
+
     def deliver(self, t_s: float, message: Any) -> Any:
         """`push` (a message, or None for none) then `pop` at t_s; with no latency and nothing
         in flight that is the message itself."""
-        if self.latency_s == 0.0 and not self._queue:
+        if self.passes:
             return message
         if message is not None:
             self.push(t_s, message)
@@ -256,6 +261,20 @@ class SensorModel:
         self._sample = (truth.t_s, true_values, message, status)
         self._last_message = message
         return self._line.deliver(truth.t_s, message)
+
+    def sample_rows(self, rows) -> list:
+        """`sample` at each row of a `TruthRows` in turn; the messages delivered, in order.
+        With no fault and no latency, a model with ``_measure_rows(rows) -> (messages, the
+        last row's true values and status)`` measures them all in one call (the same numbers:
+        each model draws its noise in the same order); otherwise row by row."""
+        measure_rows = getattr(self, "_measure_rows", None)
+        if measure_rows is None or self._dropout or self._stuck or not self._line.passes:
+            return [m for m in map(self.sample, map(rows.at, range(len(rows))))
+                    if m is not None]
+        messages, true_values, status = measure_rows(rows)
+        self._sample = (rows.t_s[-1], true_values, messages[-1], status)
+        self._last_message = messages[-1]
+        return messages
 
     def poll(self, t_s: float):
         """Deliver the newest message due at ``t_s`` without measuring (or None)."""
@@ -320,6 +339,16 @@ class SensorModel:
             self._normal_next = 0
         self._normal_next += 1
         return block[self._normal_next - 1]
+
+    def _normal_rows(self, rows: int, n: int) -> np.ndarray:
+        """The next ``rows`` rows of n normals (`_normals` called that many times), as one
+        (rows, n) array."""
+        if self._normal_block.size and self._normal_block.shape[1] == n and \
+                self._normal_next + rows <= self._normal_block.shape[0]:
+            start = self._normal_next
+            self._normal_next += rows
+            return self._normal_block[start:self._normal_next]
+        return np.array([self._normals(n) for _ in range(rows)])
 
     def _fault_params(self, kind: FaultKind) -> set[str]:
         return {"bias"} if kind is FaultKind.BIAS_JUMP else set()

@@ -53,7 +53,7 @@ from bench.hardware.common import (
     require,
     vec,
 )
-from bench.hardware.truth import Truth
+from bench.hardware.truth import Truth, TruthRows
 from bench.sim import names
 
 _Z = np.array([0.0, 0.0, 1.0])
@@ -127,21 +127,21 @@ class StarTracker(SensorModel):
         self._t_on = None
         self._acq_since = None
 
-    def _condition(self, truth: Truth, rate_radps: float, sun_angle_rad: float, r_m: float,
+    def _condition(self, sunlit: float, rate_radps: float, sun_angle_rad: float, r_m: float,
                    earth_angle_rad: float) -> Status:
         c = self.config
         if rate_radps > c.max_rate_radps:
             return Status.RATE
-        if truth.sunlit > 0.0 and sun_angle_rad < c.sun_exclusion_rad:
+        if sunlit > 0.0 and sun_angle_rad < c.sun_exclusion_rad:
             return Status.SUN
         rho = math.asin(min(1.0, c.earth_radius_m / r_m))
         if earth_angle_rad - rho < c.earth_exclusion_rad:
             return Status.EARTH
         return Status.OK
 
-    def _status(self, truth: Truth, geometry: tuple[float, float, float, float]) -> Status:
+    def _status(self, t: float, sunlit: float, geometry: list[float]) -> Status:
+        """The validity at t (sunlit: `Truth.sunlit`; geometry: `_views`' last four)."""
         c = self.config
-        t = truth.t_s
         if self._t_on is None or t < self._t_on - TIME_TOL_S:
             self._acq_since = None
             return Status.OFF
@@ -149,7 +149,7 @@ class StarTracker(SensorModel):
         if t < t_ready - TIME_TOL_S:
             self._acq_since = None
             return Status.WARMING_UP
-        cond = self._condition(truth, *geometry)
+        cond = self._condition(sunlit, *geometry)
         if cond is not Status.OK:
             self._acq_since = None
             self._lost = True
@@ -165,13 +165,28 @@ class StarTracker(SensorModel):
             truth.q_eci_body, self.q_body_sensor, self._q_body_actual, truth.w_body_radps,
             truth.r_eci_m, truth.sun_eci_m)
         noise = self._sigma * self._normals(3)
-        status = self._status(truth, geometry)
+        status = self._status(truth.t_s, truth.sunlit, geometry)
         truth_values = {"q_eci_sensor": q_true_nominal}
         if status is not Status.OK:
             return (StarTrackerReading(truth.t_s, np.full(4, np.nan), False), truth_values,
                     status)
         q = _reading(q_actual, self._bias + self._bias_jump, noise)
         return StarTrackerReading(truth.t_s, q, True), truth_values, status
+
+    def _measure_rows(self, rows: TruthRows):
+        """`_measure` at every row: the geometry and the readings each in one compiled call
+        (`_views_rows`, `_readings`), the validity row by row."""
+        q_nominal, q_actual, geometry = _views_rows(
+            rows.q_eci_body, self.q_body_sensor, self._q_body_actual, rows.w_body_radps,
+            rows.r_eci_m, rows.sun_eci_m)
+        noise = self._sigma * self._normal_rows(len(rows), 3)
+        q = _readings(q_actual, self._bias + self._bias_jump, noise)
+        messages = []
+        for t, g, q_i in zip(rows.t_s, geometry.tolist(), q, strict=True):
+            status = self._status(t, rows.sunlit, g)
+            messages.append(StarTrackerReading(t, q_i, True) if status is Status.OK else
+                            StarTrackerReading(t, np.full(4, np.nan), False))
+        return messages, {"q_eci_sensor": q_nominal[-1]}, status
 
     def _invalid(self, message: StarTrackerReading) -> StarTrackerReading:
         return StarTrackerReading(message.t_s, np.full(4, np.nan), False)
@@ -196,3 +211,27 @@ def _reading(q_actual, bias_rad, noise_rad):
     q = compiled.q_mul(compiled.q_mul(q_actual, compiled.q_from_rotvec(bias_rad)),
                        compiled.q_from_rotvec(noise_rad))
     return -q if q[0] < 0.0 else q
+
+
+@njit(cache=True)
+def _views_rows(q_eci_body, q_body_sensor, q_body_actual, w_body_radps, r_eci_m, sun_eci_m):
+    """`_views` at each row of q_eci_body, w_body_radps and r_eci_m (n x 4, n x 3, n x 3),
+    each row copied contiguous as `_views` takes it alone: (n x 4 true nominal, n x 4 actual,
+    n x 4 geometry)."""
+    n = q_eci_body.shape[0]
+    q_nominal, q_actual, geometry = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
+    for i in range(n):
+        q_nominal[i], q_actual[i], geometry[i, 0], geometry[i, 1], geometry[i, 2], \
+            geometry[i, 3] = _views(np.ascontiguousarray(q_eci_body[i]), q_body_sensor,
+                                    q_body_actual, np.ascontiguousarray(w_body_radps[i]),
+                                    np.ascontiguousarray(r_eci_m[i]), sun_eci_m)
+    return q_nominal, q_actual, geometry
+
+
+@njit(cache=True)
+def _readings(q_actual, bias_rad, noise_rad):
+    """`_reading` of each row of q_actual with its row of noise."""
+    out = np.empty(q_actual.shape)
+    for i in range(q_actual.shape[0]):
+        out[i] = _reading(q_actual[i], bias_rad, noise_rad[i])
+    return out

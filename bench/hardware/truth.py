@@ -72,3 +72,46 @@ class Truth:
                       environment=self._environment)
         values.update(changes)
         return Truth(**values)
+
+
+class TruthRows:
+    """The true states at n instants between two stops of the loop, row i at ``t_s[i]``:
+    what `Truth` holds at each, as (n, ...) arrays, for a model that samples many instants in
+    one call (`SensorModel.sample_rows`). The Sun, the illumination and the environment's
+    terms are the environment stage's present sample at every row, as for a `Truth` between
+    stops; ``r_cubesat_eci_m`` is None when no CubeSat is flown."""
+
+    __slots__ = ("t_s", "r_eci_m", "v_eci_mps", "q_eci_body", "w_body_radps",
+                 "wheel_speed_radps", "rod_moment_body_Am2", "r_cubesat_eci_m", "sun_eci_m",
+                 "sunlit", "environment")
+
+    def __init__(self, *, t_s: list[float], r_eci_m: np.ndarray, v_eci_mps: np.ndarray,
+                 q_eci_body: np.ndarray, w_body_radps: np.ndarray,
+                 wheel_speed_radps: np.ndarray, rod_moment_body_Am2: np.ndarray,
+                 r_cubesat_eci_m: np.ndarray | None, sun_eci_m: np.ndarray, sunlit: float,
+                 environment: TruthEnvironment):
+        self.t_s = t_s
+        self.r_eci_m = r_eci_m
+        self.v_eci_mps = v_eci_mps
+        self.q_eci_body = q_eci_body
+        self.w_body_radps = w_body_radps
+        self.wheel_speed_radps = wheel_speed_radps
+        self.rod_moment_body_Am2 = rod_moment_body_Am2
+        self.r_cubesat_eci_m = r_cubesat_eci_m
+        self.sun_eci_m = sun_eci_m
+        self.sunlit = sunlit
+        self.environment = environment
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    def at(self, i: int) -> Truth:
+        """Row i as a `Truth`."""
+        return Truth(t_s=self.t_s[i], r_eci_m=self.r_eci_m[i], v_eci_mps=self.v_eci_mps[i],
+                     q_eci_body=self.q_eci_body[i], w_body_radps=self.w_body_radps[i],
+                     wheel_speed_radps=self.wheel_speed_radps[i], sun_eci_m=self.sun_eci_m,
+                     sunlit=self.sunlit,
+                     r_cubesat_eci_m=None if self.r_cubesat_eci_m is None else
+                     self.r_cubesat_eci_m[i],
+                     rod_moment_body_Am2=self.rod_moment_body_Am2[i],
+                     environment=self.environment)

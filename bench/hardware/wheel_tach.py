@@ -17,7 +17,7 @@ from numba import njit
 
 from bench.fsw.messages import WheelTachReading
 from bench.hardware.common import RPM_RADPS, SensorModel, Status, require
-from bench.hardware.truth import Truth
+from bench.hardware.truth import Truth, TruthRows
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,18 @@ class WheelTach(SensorModel):
         meas = _reading(w, c.bias_radps, jumps, c.noise_radps, noise, c.quantum_radps)
         return WheelTachReading(truth.t_s, meas), {"speed_radps": w}, Status.OK
 
+    def _measure_rows(self, rows: TruthRows):
+        """`_measure` at every row in one compiled call (`_readings`)."""
+        c = self.config
+        w = rows.wheel_speed_radps
+        jump = self._bias_jump
+        jumps = jump if isinstance(jump, np.ndarray) else self._scalar_jumps(w.shape[1],
+                                                                             float(jump))
+        noise = self._normal_rows(w.shape[0], w.shape[1]) if c.noise_radps > 0.0 else w
+        meas = _readings(w, c.bias_radps, jumps, c.noise_radps, noise, c.quantum_radps)
+        return ([WheelTachReading(t, m) for t, m in zip(rows.t_s, meas, strict=True)],
+                {"speed_radps": w[-1].copy()}, Status.OK)
+
     def _invalid(self, message: WheelTachReading) -> None:
         return None
 
@@ -78,4 +90,13 @@ def _reading(w, bias, jumps, noise_sigma, noise, quantum):
         if quantum > 0.0:
             m = math.copysign(np.rint(m / quantum), m) * quantum
         out[i] = m
+    return out
+
+
+@njit(cache=True)
+def _readings(w, bias, jumps, noise_sigma, noise, quantum):
+    """`_reading` of each row of w (n x wheels) with its row of noise."""
+    out = np.empty(w.shape)
+    for i in range(w.shape[0]):
+        out[i] = _reading(w[i], bias, jumps, noise_sigma, noise[i], quantum)
     return out

@@ -8,9 +8,11 @@ instants are exact step counts.
 The loop stops (returns to Python) at events and at the environment, flight-software, record
 and telemetry instants. The plant is stepped from one stop to the next in one compiled call
 (`bench.sim.actuation`), which records the truth after every step; sensors due in between
-(a 5 Hz star tracker, 10 Hz tachometers) are then sampled from that record, in time order.
-Nothing they produce can be used before the next stop (the flight software runs only at
-stops), so this is the same as stopping at each of them (tests/test_actuation.py).
+(a 5 Hz star tracker, 10 Hz tachometers) are then sampled from that record, each sensor's
+instants in one call (`SensorModel.sample_rows`: the same messages as sampling them one by
+one, tests/test_hardware.py). Nothing they produce can be used before the next stop (the
+flight software runs only at stops), and each sensor has its own state and noise stream, so
+this is the same as stopping at each of them (tests/test_actuation.py).
 
 Between instants (sensor instants included), while the torque rods are energised (or
 decaying) or a wheel is commanded, every physics step gets its own torques: the rod torque
@@ -34,7 +36,7 @@ from bench.astro.quaternion import error_angles_321
 from bench.astro.vector import cross3, floats
 from bench.fsw.guidance.targets import PointingTarget, reference_attitude
 from bench.fsw.interface import Commands, FswContext, Measurements, load_flight_software
-from bench.hardware import Truth
+from bench.hardware import Truth, TruthRows
 from bench.hardware.common import angle_between, site_mount
 from bench.scenario.errors import ScenarioError
 from bench.scenario.fields import parse_table
@@ -220,24 +222,26 @@ class Simulation:
         self._truth_cache = (t_s, truth)
         return truth
 
-    def _truth_after_step(self, t_s: float, row: np.ndarray) -> Truth:
-        """The truth at a sensor instant between stops, from the row the steps recorded
-        (bench.sim.actuation T_* layout) and the environment's present sample."""
-        env, a = self.env_stage, actuation
-        row = row.copy()
-        return Truth(
-            t_s=t_s, r_eci_m=row[a.T_R:a.T_R + 3], v_eci_mps=row[a.T_V:a.T_V + 3],
-            q_eci_body=row[a.T_Q:a.T_Q + 4], w_body_radps=row[a.T_W:a.T_W + 3],
-            wheel_speed_radps=row[a.T_WS:], sun_eci_m=env.sample.sun_eci_m,
-            sunlit=env.sample.sunlit,
-            r_cubesat_eci_m=row[a.T_RC:a.T_RC + 3] if self.plant.cubesat_id >= 0 else None,
-            rod_moment_body_Am2=row[a.T_M:a.T_M + 3], environment=env.sample)
+    def _truth_rows(self, k0: int, instants: range, tape: np.ndarray) -> TruthRows:
+        """The truth at sensor instants (a range) between stop k0 and the next, from the
+        rows the steps recorded (bench.sim.actuation T_* layout; row m - k0 - 1 after step m,
+        copied: the next steps overwrite them) and the environment's present sample."""
+        a, step_s, env = actuation, self.s.time.physics_step_s, self.env_stage.sample
+        rows = tape[instants.start - k0 - 1:instants.stop - k0 - 1:instants.step].copy()
+        return TruthRows(
+            t_s=[m * step_s for m in instants], r_eci_m=rows[:, a.T_R:a.T_R + 3],
+            v_eci_mps=rows[:, a.T_V:a.T_V + 3], q_eci_body=rows[:, a.T_Q:a.T_Q + 4],
+            w_body_radps=rows[:, a.T_W:a.T_W + 3], wheel_speed_radps=rows[:, a.T_WS:],
+            rod_moment_body_Am2=rows[:, a.T_M:a.T_M + 3],
+            r_cubesat_eci_m=rows[:, a.T_RC:a.T_RC + 3] if self.plant.cubesat_id >= 0 else None,
+            sun_eci_m=env.sun_eci_m, sunlit=env.sunlit, environment=env)
 
-    def _sample_sensors(self, k: int, t_s: float, truth: Truth | None = None) -> None:
+    def _sample_sensors(self, k: int, t_s: float) -> None:
+        """The sensors due at the stop k (t_s), from the plant's present state."""
         for name, sensor in self.devices.sensors.items():
             if k % self.schedule.sensors[name]:
                 continue
-            msg = sensor.sample(self._truth(t_s) if truth is None else truth)
+            msg = sensor.sample(self._truth(t_s))
             if msg is not None:
                 self._inbox[name].append(msg)
             if self.telemetry is not None and k % self.schedule.sensor_log == 0:
@@ -269,7 +273,7 @@ class Simulation:
     # -- between stops ----------------------------------------------------------------------
     def _advance(self, k0: int, k1: int) -> None:
         """Step the plant from stop k0 to stop k1 (bench.sim.actuation), then sample the
-        sensors due in between from the truth after each step, in time order."""
+        sensors due in between from the truth after each step (`_sample_between`)."""
         instants = self.schedule.sensor_instants(k0, k1)
         starts = np.zeros(k1 - k0, dtype=bool)
         starts[0] = True
@@ -282,9 +286,27 @@ class Simulation:
             # NaN stays NaN (the model disables MuJoCo's automatic reset): stop before any
             # sensor, environment or record reads the state
             raise Abort(f"non-finite state at t = {k1 * step_s:g} s")
-        for m in instants:
-            t_s = m * step_s
-            self._sample_sensors(m, t_s, self._truth_after_step(t_s, tape[m - k0 - 1]))
+        self._sample_between(k0, k1, tape)
+
+    def _sample_between(self, k0: int, k1: int, tape: np.ndarray) -> None:
+        """The sensors due at the instants between stops k0 and k1, from the truth the steps
+        recorded: each sensor's instants in one call (`SensorModel.sample_rows`), in runs
+        that end at the instants whose samples are logged (each logged record is its
+        instant's)."""
+        sched, log = self.schedule, self.schedule.sensor_log
+        lo = k0
+        while lo < k1 - 1:
+            hi = min(lo + log - lo % log, k1 - 1)  # the run (lo, hi]
+            for name, sensor in self.devices.sensors.items():
+                p = sched.sensors[name]
+                due = range(lo + p - lo % p, hi + 1, p)
+                if due:
+                    self._inbox[name].extend(sensor.sample_rows(self._truth_rows(k0, due, tape)))
+            if self.telemetry is not None and hi % log == 0:
+                for name, sensor in self.devices.sensors.items():
+                    if hi % sched.sensors[name] == 0:
+                        self._write_sensor(name, sensor.truth_and_measured())
+            lo = hi
 
     # -- records --------------------------------------------------------------------------
     def _sample(self, t_s: float) -> dict:
