@@ -50,15 +50,18 @@ def one_run(name: str, duration_s: float) -> float:
 
 STAGES = [(loop.Simulation, "_update_environment", "environment"),
           (loop.Simulation, "_sample_sensors", "sensors (with their telemetry)"),
+          (loop.Simulation, "_sample_between", "sensors (with their telemetry)"),
           (loop.Simulation, "_write_sensor", "  of which sensor telemetry"),
           (loop.Simulation, "_run_fsw", "flight software"),
           (actuation.Actuation, "advance", "physics steps (compiled)"),
           (loop.Simulation, "_sample", "record samples"),
           (loop.Simulation, "_write_telemetry", "telemetry")]
+LABELS = list(dict.fromkeys(label for _, _, label in STAGES))
 
 
 def stage_split(name: str, duration_s: float) -> None:
-    """One run with a timer around each stage (a few us of overhead per call)."""
+    """One run with a timer around each stage (a few us of overhead per call); the sensors at
+    the loop's stops and between them (`_sample_between`) count as one stage."""
     spent = collections.defaultdict(float)
     saved = [(cls, attr, getattr(cls, attr)) for cls, attr, _ in STAGES]
 
@@ -80,8 +83,8 @@ def stage_split(name: str, duration_s: float) -> None:
             setattr(cls, attr, f)
     print(f"{name}: {wall:.2f} s wall, {wall / duration_s * 1e6:.0f} us per simulated second")
     rest = wall - sum(v for label, v in spent.items() if not label.startswith(" "))
-    for label, v in [(label, spent[label]) for _, _, label in STAGES] + [
-            ("rest (loop, truth for the sensors)", rest)]:
+    for label, v in [(label, spent[label]) for label in LABELS] + [
+            ("rest (the loop itself)", rest)]:
         print(f"  {label:36s} {v / duration_s * 1e6:6.0f} us/s  {100 * v / wall:5.1f} %")
 
 

@@ -174,13 +174,12 @@ class StarTracker(SensorModel):
         return StarTrackerReading(truth.t_s, q, True), truth_values, status
 
     def _measure_rows(self, rows: TruthRows):
-        """`_measure` at every row: the geometry and the readings each in one compiled call
-        (`_views_rows`, `_readings`), the validity row by row."""
-        q_nominal, q_actual, geometry = _views_rows(
+        """`_measure` at every row: the geometry and the readings in one compiled call
+        (`_rows`), the validity row by row."""
+        q_nominal, geometry, q = _rows(
             rows.q_eci_body, self.q_body_sensor, self._q_body_actual, rows.w_body_radps,
-            rows.r_eci_m, rows.sun_eci_m)
-        noise = self._sigma * self._normal_rows(len(rows), 3)
-        q = _readings(q_actual, self._bias + self._bias_jump, noise)
+            rows.r_eci_m, rows.sun_eci_m, self._bias + self._bias_jump, self._sigma,
+            self._normal_rows(len(rows), 3))
         messages = []
         for t, g, q_i in zip(rows.t_s, geometry.tolist(), q, strict=True):
             status = self._status(t, rows.sunlit, g)
@@ -214,24 +213,18 @@ def _reading(q_actual, bias_rad, noise_rad):
 
 
 @njit(cache=True)
-def _views_rows(q_eci_body, q_body_sensor, q_body_actual, w_body_radps, r_eci_m, sun_eci_m):
-    """`_views` at each row of q_eci_body, w_body_radps and r_eci_m (n x 4, n x 3, n x 3),
-    each row copied contiguous as `_views` takes it alone: (n x 4 true nominal, n x 4 actual,
-    n x 4 geometry)."""
+def _rows(q_eci_body, q_body_sensor, q_body_actual, w_body_radps, r_eci_m, sun_eci_m, bias_rad,
+          sigma_rad, normals):
+    """`_views` and `_reading` (with the noise ``sigma_rad * normals[i]``) at each row of
+    q_eci_body, w_body_radps and r_eci_m (n x 4, n x 3, n x 3), each row copied contiguous as
+    `_views` takes it alone: (n x 4 true nominal attitudes, n x 4 geometry, n x 4 readings;
+    a reading for every row, valid or not)."""
     n = q_eci_body.shape[0]
-    q_nominal, q_actual, geometry = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
+    q_nominal, geometry, q = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
     for i in range(n):
-        q_nominal[i], q_actual[i], geometry[i, 0], geometry[i, 1], geometry[i, 2], \
+        q_nominal[i], q_actual, geometry[i, 0], geometry[i, 1], geometry[i, 2], \
             geometry[i, 3] = _views(np.ascontiguousarray(q_eci_body[i]), q_body_sensor,
                                     q_body_actual, np.ascontiguousarray(w_body_radps[i]),
                                     np.ascontiguousarray(r_eci_m[i]), sun_eci_m)
-    return q_nominal, q_actual, geometry
-
-
-@njit(cache=True)
-def _readings(q_actual, bias_rad, noise_rad):
-    """`_reading` of each row of q_actual with its row of noise."""
-    out = np.empty(q_actual.shape)
-    for i in range(q_actual.shape[0]):
-        out[i] = _reading(q_actual[i], bias_rad, noise_rad[i])
-    return out
+        q[i] = _reading(q_actual, bias_rad, sigma_rad * normals[i])
+    return q_nominal, geometry, q

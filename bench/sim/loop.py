@@ -86,18 +86,20 @@ class Schedule:
     def next_stop(self, k: int, event_steps: list[int]) -> int:
         """The first step index after k at which the loop stops: an event, or a task other
         than a sensor sample (the sensors between stops are sampled from the truth of the
-        steps, `sensor_instants`)."""
+        steps, `Simulation._sample_between`)."""
         periods = (self.environment, self.fsw, self.record, self.telemetry)
         nxt = [k + p - k % p for p in periods]
         nxt += [e for e in event_steps if e > k]
         return min(min(nxt), self.n_steps)
 
-    def sensor_instants(self, k0: int, k1: int) -> list[int]:
-        """The step indices strictly between k0 and k1 at which some sensor is due."""
-        due = set()
+    def interval_starts(self, k0: int, k1: int) -> np.ndarray:
+        """Steps k0 .. k1 - 1 (bool): True at k0 and where some sensor is due in between,
+        the starts of `actuation.advance_steps`' inter-instant intervals."""
+        starts = np.zeros(k1 - k0, dtype=bool)
+        starts[0] = True
         for p in self.sensors.values():
-            due.update(range(k0 + p - k0 % p, k1, p))
-        return sorted(due)
+            starts[p - k0 % p::p] = True
+        return starts
 
 
 class Abort(Exception):
@@ -274,11 +276,7 @@ class Simulation:
     def _advance(self, k0: int, k1: int) -> None:
         """Step the plant from stop k0 to stop k1 (bench.sim.actuation), then sample the
         sensors due in between from the truth after each step (`_sample_between`)."""
-        instants = self.schedule.sensor_instants(k0, k1)
-        starts = np.zeros(k1 - k0, dtype=bool)
-        starts[0] = True
-        for m in instants:
-            starts[m - k0] = True
+        starts = self.schedule.interval_starts(k0, k1)
         tape = self._actuation.advance(k0, k1, starts, self._rod_off_step, self.env_stage)
         step_s = self.s.time.physics_step_s
         d = self.plant.data
