@@ -268,6 +268,59 @@ def test_update_attitudes_is_the_calls_in_turn(name, seed):
     assert resets >= 1 or name != "fine"
 
 
+@pytest.mark.parametrize("name", [*CONFIGS, "normalized"])
+@pytest.mark.parametrize("seed", range(3))
+def test_update_mag_at_is_propagate_then_update_mag(name, seed):
+    """`MagMekf.update_mag_at` (one compiled call a reading, the coarse ADCS's) leaves the
+    state and the score that `propagate` then `update_mag` leave, bit for bit: readings 1 s
+    apart and one at the estimate's own time, scored and not, with and without position, an
+    outlier gated out, a run of large innovations that trips the divergence guard, and a zero
+    field (with normalised fields both raise, the state propagated)."""
+    rng = np.random.default_rng(400 + seed)
+    config = MagMekfConfig(normalize_field=True) if name == "normalized" else CONFIGS[name]
+    f1 = random_filter(rng, config)
+    f1.state.P = f1.state.P * 1e-4
+    f1.state.recent_nis = [2.0, 3.0]
+    f2 = MagMekf(f1.config, J_FULL)
+    f2.state = copy.deepcopy(f1.state)
+    t, resets = 10.0, 0
+    for i in range(24):
+        t += 0.0 if i == 3 else 1.0
+        tau = rng.normal(scale=1e-6, size=3)
+        r = 6.9e6 * q_normalize(rng.normal(size=3)) if i % 5 else None
+        b = 4e-5 * q_normalize(rng.normal(size=3))
+        b_pred = q_rotate(q_conj(f1.state.q_eci_body), b)
+        turn = 0.08 if 12 <= i < 20 else 1e-3  # the guard's run
+        b_meas = q_rotate(q_from_rotvec(rng.normal(scale=turn, size=3)), b_pred)
+        if i == 7:  # a confident filter and a reversed field: gated out
+            for f in (f1, f2):
+                f.state.P = f.state.P * 1e-6
+            b_meas = -b_pred
+        if i == 22:
+            b_meas = np.zeros(3)
+        score = i % 3 != 0
+        results = []
+        for f, call in ((f1, "two"), (f2, "one")):
+            try:
+                if call == "two":
+                    f.propagate(t, tau, r_eci_m=r, b_eci_T=b)
+                    results.append(f.update_mag(t, b_meas, b, score=score))
+                else:
+                    results.append(f.update_mag_at(t, b_meas, b, tau, r_eci_m=r, score=score))
+            except ValueError as exc:
+                results.append(str(exc))
+        if i == 22 and config.normalize_field:
+            assert results[0] == results[1] == "cannot normalise a zero field vector"
+        else:
+            assert np.array_equal(results[0], results[1]), i
+        for field in ("t_s", "q_eci_body", "w_body_radps", "P", "torque_bias_Nm",
+                      "dipole_error_Am2", "mag_bias_T", "innovation", "nis", "recent_nis",
+                      "neg_log_likelihood", "n_rejected", "n_covariance_resets"):
+            assert np.array_equal(getattr(f1.state, field), getattr(f2.state, field)), (i, field)
+        resets = f2.state.n_covariance_resets
+    assert f2.state.n_rejected >= 1 and resets >= 1
+
+
 def test_update_attitudes_checks_its_readings():
     f = random_filter(np.random.default_rng(1), FINE)
     q = np.tile(f.state.q_eci_body, (2, 1))

@@ -393,11 +393,11 @@ class CoarseAdcs:
         """Propagate `f` to the reading and update it; False if it diverged (the caller
         silences numpy's overflow warnings)."""
         try:
-            self._propagate(m.t_s, r, b_model, f)
             resets = f.state.n_covariance_resets
-            # the score ranks a bank's filters; with no rivals left it is not needed
-            f.update_mag(m.t_s, np.asarray(m.b_sensor_T, float), b_model,
-                         score=bool(self.rivals))
+            # `_propagate` to the reading and the update, in one call; the score ranks a
+            # bank's filters, with no rivals left it is not needed
+            f.update_mag_at(m.t_s, np.asarray(m.b_sensor_T, float), b_model, self.torque_est,
+                            r_eci_m=r, score=bool(self.rivals))
             st = f.state
             if st.n_covariance_resets != resets and not self._noise_switched:
                 self._hold_torque_bias(f)  # the divergence guard's P0 released the held states

@@ -609,6 +609,40 @@ class MagMekf:
         self._guard(nis)
         return nu.copy()
 
+    def update_mag_at(self, t_s: float, b_meas_body_T: np.ndarray, b_model_eci_T: np.ndarray,
+                      torque_body_Nm: np.ndarray | None = None, *,
+                      r_eci_m: np.ndarray | None = None, score: bool = True) -> np.ndarray:
+        """`propagate` to the reading's time t_s (no wheels; the model field b_model_eci_T in
+        the torque models, with r_eci_m the gravity gradient too) then `update_mag` with it,
+        in one compiled call (`mekf_kernels.mag_reading`: the same operations). Returns ν."""
+        s = self._require_state()
+        if float(t_s) - s.t_s < -1e-9:
+            raise ValueError(f"cannot propagate backwards from t = {s.t_s} s to {t_s} s")
+        c = self.config
+        b_model = np.asarray(b_model_eci_T, dtype=float)
+        (ok, s.q_eci_body, s.w_body_radps, s.P, extra, s.t_s, nu, S, nis, applied, recent,
+         n_recent, reset) = kernels.mag_reading(
+            s.q_eci_body, s.w_body_radps, s.P, s.t_s, float(t_s), c.max_substep_s, self._J,
+            self._Jinv, self._Qc,
+            _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float),
+            _vec3(r_eci_m), b_model, _vec3(self._m_res), r_eci_m is not None,
+            self._with_dipole, *self._extra_cols[:2], np.asarray(b_meas_body_T, dtype=float),
+            c.mag_noise_T, c.normalize_field, self._extra_cols[2], c.linearization_noise,
+            c.gate_nis, 2.0, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
+            self._extra_cols, self._recent_window(s), len(s.recent_nis), c.reset_nis_mean,
+            self._P0)
+        s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
+        if not ok:
+            raise ValueError("cannot normalise a zero field vector")
+        s.innovation, s.nis = nu, nis
+        if score:
+            s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
+        if not applied:  # an outlier (e.g. a reading with the rods on): not applied
+            s.n_rejected += 1
+        s.recent_nis = recent[:n_recent].tolist()
+        s.n_covariance_resets += int(reset)
+        return nu.copy()
+
     def update_attitude(self, t_s: float, q_meas_eci_body: np.ndarray,
                         R_body_rad2: np.ndarray) -> np.ndarray:
         """Correct with a measured attitude (e.g. a star tracker's, mapped to the body); return

@@ -524,6 +524,37 @@ def mag_update(q, w, P, b_meas, b_model_eci, mag_noise_T, normalize, mag_bias_co
 
 
 @njit(cache=True)
+def mag_reading(q, w, P, t_s, t_meas_s, max_substep_s, J, Jinv, Qc, tau, r_eci_m, b_eci_T,
+                m_res_body_Am2, use_gravity, use_dipole, torque_col, dipole_col, b_meas,
+                mag_noise_T, normalize, mag_bias_col, with_linearization_noise, gate_nis, two,
+                extra_states, extra_cols, recent_nis, n_recent, reset_nis_mean, P0):
+    """A magnetometer reading (`mag_mekf.MagMekf.update_mag_at`): `propagate` from the
+    estimate's time to ``t_meas_s`` (not when within 1e-9 s; no wheels, the torque-bias scale
+    1, the field ``b_eci_T`` in the models), then `mag_update` with ``b_meas`` and that field,
+    then the divergence guard (`guard_window` on ``recent_nis[:n_recent]``; a reset sets P to
+    P0). Returns (ok, q, w, P, extra states, t, ν, S, nis, applied, the window, its count,
+    reset); ok False for a zero field: the state then is the propagated one."""
+    tb, de, mb = extra_states
+    if t_meas_s - t_s > 1e-9:
+        q, w, P = propagate(q, w, P, t_meas_s - t_s, max_substep_s, J, Jinv, Qc, tau,
+                            np.zeros(3), r_eci_m, b_eci_T, m_res_body_Am2, tb, de, use_gravity,
+                            True, use_dipole, torque_col, dipole_col, 1.0)
+        t_s = t_meas_s
+    recent = recent_nis.copy()
+    ok, nu, S, nis, applied, _, q1, w1, P1, extra = mag_update(
+        q, w, P, b_meas, b_eci_T, mag_noise_T, normalize, mag_bias_col, mb,
+        with_linearization_noise, gate_nis, two, (tb, de, mb), extra_cols)
+    if not ok:
+        return False, q, w, P, (tb, de, mb), t_s, nu, S, nis, False, recent, n_recent, False
+    if applied:
+        q, w, P, (tb, de, mb) = q1, w1, P1, extra
+    n_recent, reset = guard_window(recent, n_recent, nis, reset_nis_mean)
+    if reset:
+        P = P0.copy()
+    return True, q, w, P, (tb, de, mb), t_s, nu, S, nis, applied, recent, n_recent, reset
+
+
+@njit(cache=True)
 def linearization_noise(b, P_att):
     """`mag_mekf.linearization_noise`: ``[i, j] = 2 tr(M_i P M_j P)`` with
     ``M_i = ½ (sym(b̂ e_iᵀ) − b̂_i I)``, in numpy's order of operations (its stacked
