@@ -374,6 +374,41 @@ def test_lvlh_errors_kernel_equals_the_python_functions_bit_for_bit():
             assert np.array_equal(g, x)
 
 
+def test_pointing_dipole_is_the_numpy_laws_bit_for_bit():
+    """The pointing laws' dipole in one compiled call (`coarse._pointing_dipole`) against the
+    numpy form it replaced in `CoarseAdcs._control`: the periodic-LQR hold, the asymptotic
+    LQR and the PD law, the least-squares dipole clipped or scaled (`dipole_for_torque`), the
+    torque-bias feed-forward and the residual dipole's cancellation with and without the
+    estimated error, saturated or not."""
+    from bench.astro.vector import cross3
+    from bench.fsw.coarse import _HOLD, _LQR, _PD, _pointing_dipole
+    rng = np.random.default_rng(19)
+    for i in range(3000):
+        law = (_PD, _LQR, _HOLD)[i % 3]
+        K = rng.normal(size=(3, 6)) * 10.0 ** rng.uniform(-3, 2)
+        kp, kd = rng.uniform(1e-5, 1e-3, size=3), rng.uniform(1e-3, 1e-1, size=3)
+        angle, rate = rng.normal(size=3) * 0.3, rng.normal(size=3) * 1e-3
+        b = rng.normal(size=3) * 3e-5
+        duty, m_max = float(rng.uniform(0.3, 1.0)), float(rng.uniform(1.0, 20.0))
+        clip, ff, cancel, cancel_error = (bool(x) for x in rng.integers(0, 2, size=4))
+        tb, m_cal, de = rng.normal(size=3) * 1e-6, rng.normal(size=3), rng.normal(size=3) * 0.1
+        x = np.concatenate((angle, rate))
+        if law == _HOLD:
+            m_law = -K @ x
+            ideal = cross3(m_law, b) * duty
+        else:
+            ideal = -K @ x if law == _LQR else -kp * angle - kd * rate
+            if ff:
+                ideal = ideal - tb
+            m_law = dipole_for_torque(ideal, b, m_max, "clip" if clip else "projection")
+        m_ff = -(m_cal + de if cancel_error else m_cal) / duty if cancel else np.zeros(3)
+        want = (ideal, saturate_per_axis(m_law + m_ff, m_max))
+        got = _pointing_dipole(law, K, kp, kd, angle, rate, b, duty, m_max, clip, ff, tb,
+                               cancel, m_cal, cancel_error, de)
+        for g, w in zip(got, want, strict=True):
+            assert g.tobytes() == w.tobytes(), (i, law)
+
+
 def test_bdot_dipole_is_the_numpy_expression_bit_for_bit():
     """The compiled B-dot law against its numpy form (unit vectors by np.linalg.norm, the
     per-axis saturation), saturated or not, and with a NaN reading."""

@@ -46,13 +46,12 @@ from bench.astro.constants import MU_EARTH_M3PS2
 from bench.astro.frames import R_eci_lvlh
 from bench.astro.time import Epoch
 from bench.astro.vector import max_abs, nan_max
-from bench.fsw.control.bdot import bdot_dipole, bdot_gain, saturate_per_axis
+from bench.fsw.control.bdot import _saturate, bdot_dipole, bdot_gain
 from bench.fsw.control.gains import design_pd_gains
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
 from bench.fsw.control.pd import errors_kernel
 from bench.fsw.control.periodic_lqr import periodic_lqr_gains
-from bench.fsw.control.rods import dipole_for_torque
 from bench.fsw.estimation.hypotheses import HYPOTHESIS_COUNTS, attitude_hypotheses
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
 from bench.fsw.estimation.message import estimate_message
@@ -433,27 +432,15 @@ class CoarseAdcs:
             q_ref, angle_vec, rate_rel, b_body = _lvlh_errors(
                 r, v, st.q_eci_body, st.w_body_radps, self.field.b_eci_T(t, r))
             self._update_hold(q_ref, st.q_eci_body, rate_rel)
-            if self.holding:
-                m_law = -self._hold_gain(t, r, v) @ np.concatenate((angle_vec, rate_rel))
-                ideal = compiled.cross3(m_law, b_body) * self._duty()
-            else:
-                if self.K_lqr is not None:
-                    ideal = -self.K_lqr @ np.concatenate((angle_vec, rate_rel))
-                else:
-                    # pd_torque's law on the errors already at hand (Eqs 61-63)
-                    ideal = (-self.gains.kp_Nm_per_rad * angle_vec
-                             - self.gains.kd_Nms_per_rad * rate_rel)
-                if c.feedforward_torque_bias and self.mekf.config.torque_slice is not None:
-                    ideal = ideal - st.torque_bias_Nm
-                m_law = dipole_for_torque(ideal, b_body, c.m_max_Am2, c.torque_method)
-            m_ff = np.zeros(3)
-            if c.cancel_residual_dipole:
-                # the rods act for `duty` of the cycle, the residual dipole all of it
-                m_cal = self._m_cal
-                if c.cancel_dipole_error and self.mekf.config.dipole_slice is not None:
-                    m_cal = m_cal + st.dipole_error_Am2
-                m_ff = -m_cal / self._duty()
-            dipole = saturate_per_axis(m_law + m_ff, c.m_max_Am2)
+            law, K = (_HOLD, self._hold_gain(t, r, v)) if self.holding else \
+                (_LQR, self.K_lqr) if self.K_lqr is not None else (_PD, _NO_GAIN)
+            ideal, dipole = _pointing_dipole(
+                law, K, self.gains.kp_Nm_per_rad, self.gains.kd_Nms_per_rad, angle_vec,
+                rate_rel, b_body, self._duty(), float(c.m_max_Am2), c.torque_method == "clip",
+                c.feedforward_torque_bias and self.mekf.config.torque_slice is not None,
+                st.torque_bias_Nm, c.cancel_residual_dipole, self._m_cal,
+                c.cancel_dipole_error and self.mekf.config.dipole_slice is not None,
+                st.dipole_error_Am2)
         elif self.prev is not None and self.k_bdot is not None:
             dt = self.last.t_s - self.prev.t_s
             if dt > 0:
@@ -561,6 +548,40 @@ def _lvlh_errors(r, v, q, w, b_eci):
     w_ref = compiled.cross3(r, v) / (r @ r)
     angle_vec, rate_rel = errors_kernel(q_ref, q, w, w_ref)
     return q_ref, angle_vec, rate_rel, compiled.q_rotate(compiled.q_conj(q), b_eci)
+
+
+_PD, _LQR, _HOLD = 0, 1, 2  # `_pointing_dipole`'s laws
+_NO_GAIN = np.zeros((3, 6))
+
+
+@njit(cache=True)
+def _pointing_dipole(law, K, kp, kd, angle_vec, rate_rel, b_body, duty, m_max, clip,
+                     feedforward_bias, torque_bias, cancel_dipole, m_cal, cancel_error,
+                     dipole_error):
+    """The pointing laws' dipole (`CoarseAdcs._control`), compiled with the same arithmetic:
+    the periodic-LQR hold's ``m = −K(t) x`` (x = [angle, rate]) and its torque ``m × b`` over
+    the duty; else the ideal torque of the asymptotic LQR ``−K x`` or the PD law
+    ``−Kp θ − Kd ω`` (Eqs 61-63; minus the estimated torque bias with ``feedforward_bias``)
+    and its least-squares dipole (`rods.dipole_for_torque`, clipped or scaled); then the
+    residual dipole's cancellation ``−m_cal / duty`` (the rods act for ``duty`` of the
+    cycle, the dipole all of it; with ``cancel_error`` plus the estimated error) and the
+    per-axis limit (`bdot._saturate`). Returns (ideal torque, dipole)."""
+    if law == _HOLD:
+        m_law = -K @ np.concatenate((angle_vec, rate_rel))
+        ideal = compiled.cross3(m_law, b_body) * duty
+    else:
+        if law == _LQR:
+            ideal = -K @ np.concatenate((angle_vec, rate_rel))
+        else:
+            ideal = -kp * angle_vec - kd * rate_rel
+        if feedforward_bias:
+            ideal = ideal - torque_bias
+        m = compiled.cross3(b_body, ideal) / (b_body @ b_body)
+        m_law = np.clip(m, -m_max, m_max) if clip else _saturate(m, m_max)
+    m_ff = np.zeros(3)
+    if cancel_dipole:
+        m_ff = -(m_cal + dipole_error if cancel_error else m_cal) / duty
+    return ideal, _saturate(m_law + m_ff, m_max)
 
 
 @njit(cache=True)
