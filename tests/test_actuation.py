@@ -5,18 +5,21 @@ state and recorded truth, including the rods' switch-off inside an interval, a r
 the co-moving frame and an unpowered wheel. The reference's physics (rod law, wheel laws,
 m x B) is tested against closed forms in tests/test_hardware.py and test_wheel_kernel.py.
 And the loop that samples the sensors between its stops from the recorded truth against one
-that stops at every sensor instant."""
+that stops at every sensor instant, state, estimates and log."""
 
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
 from bench.hardware.torque_rods import TorqueRodConfig
 from bench.scenario.loader import load_scenario
 from bench.sim import actuation
 from bench.sim.loop import Schedule, Simulation
 from bench.sim.plant import REBASE_STEPS
+from bench.telemetry.channels import CHANNELS
+from bench.telemetry.mcap_log import McapLog
 
 SCENARIO = "scenarios/fine_nadir_v1.toml"
 
@@ -91,24 +94,40 @@ def every_instant(self, k, event_steps):
     return min(min(k + p - k % p for p in periods), self.n_steps)
 
 
+def _flown_with_log(s, path, log_path):
+    """The scenario's run and its MCAP messages in file order: (topic, log time, bytes)."""
+    with McapLog(log_path, CHANNELS, {"scenario": s.scenario.name}) as log:
+        result = Simulation(s, path).run(telemetry=log)
+    with open(log_path, "rb") as f:
+        messages = [(ch.topic, m.log_time, m.data) for _, ch, m in
+                    make_reader(f).iter_messages(log_time_order=False)]
+    return result, messages
+
+
 @pytest.mark.parametrize("name, overrides, duration_s", [
     ("fine_nadir_v1", [], 450.0),  # star tracker 5 Hz, tachometers 10 Hz; wheels from 382 s
     ("coarse_detumble_v1", ["sensors.magnetometer.rate_hz=10"], 120.0),  # rods time-shared
+    # stops every 2 s: the GPS (1 Hz, no compiled rows) and the 1 s sensor log between them
+    ("fine_nadir_v1", ["rates.environment_period_s=2", "rates.fsw_period_s=2"], 450.0),
 ])
 def test_sensors_between_stops_equal_stopping_at_each(name, overrides, duration_s,
-                                                      monkeypatch):
-    """The same measurements, estimates and state bit for bit."""
+                                                      monkeypatch, tmp_path):
+    """The same measurements, estimates and state bit for bit, and the same log: every
+    MCAP message (the sensors' at 1 Hz among them) equal and in the same order."""
     path = f"scenarios/{name}.toml"
     s = load_scenario(path, overrides, duration_s=duration_s)
     sch = Schedule.from_scenario(s)
     assert min(sch.sensors.values()) < sch.fsw  # sensor instants between the stops
-    fast = Simulation(s, path).run()
+    fast, fast_log = _flown_with_log(s, path, tmp_path / "fast.mcap")
     monkeypatch.setattr(Schedule, "next_stop", every_instant)
-    slow = Simulation(s, path).run()
+    slow, slow_log = _flown_with_log(s, path, tmp_path / "slow.mcap")
     for col in ("q_eci_body", "w_body_radps", "wheel_speed_radps", "rod_moment_body_Am2",
                 "est_q_eci_body", "est_w_body_radps"):
         a, b = np.asarray(fast.history[col], float), np.asarray(slow.history[col], float)
         assert np.array_equal(a, b, equal_nan=True), col
+    assert fast_log == slow_log
+    sensor_times = {t for topic, t, _ in fast_log if topic.startswith("/sensors/")}
+    assert len(sensor_times) >= duration_s  # a sensor record every second
     # actuated in between: the rods (detumble) or the wheels (fine) commanded
     h = fast.history
     assert (np.abs(np.asarray(h["dipole_cmd_body_Am2"], float)).max() > 1.0
