@@ -802,6 +802,8 @@ def test_sample_rows_is_sample_at_each_row_bit_for_bit(name, latency):
         got = rows_at_once.sample_rows(rows)
         assert len(got) == len(expected) and all(map(_same, got, expected)), (name, run)
         assert _same(rows_at_once.truth_and_measured(), one.truth_and_measured()), (name, run)
+    empty = _rows(name, 100.0, 0)
+    assert rows_at_once.sample_rows(empty) == [] and one.sample_rows(empty) == []
     if name == "star_tracker" and latency == 0.0:  # the rows went through every state
         assert {Status.WARMING_UP, Status.ACQUIRING, Status.OK, Status.RATE, Status.SUN,
                 Status.EARTH, Status.DROPOUT, Status.STUCK} <= statuses

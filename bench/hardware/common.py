@@ -268,6 +268,8 @@ class SensorModel:
         last row's true values and status)`` measures them all in one call (the same numbers:
         each model draws its noise in the same order); otherwise row by row."""
         measure_rows = getattr(self, "_measure_rows", None)
+        if not len(rows):
+            return []
         if measure_rows is None or self._dropout or self._stuck or not self._line.passes:
             return [m for m in map(self.sample, map(rows.at, range(len(rows))))
                     if m is not None]
