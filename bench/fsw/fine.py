@@ -194,7 +194,7 @@ class FineAdcs:
         self.dumping = False
         self.mode = "FINE_POINT"
         self._sun_cache: tuple[float, np.ndarray] | None = None
-        self._geometry_kept: tuple | None = None  # (t, Sun vector, `_geometry`'s answer)
+        self._geometry_kept: dict = {}  # t -> (Sun vector, `_geometry`'s answer)
         self._env_grid: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # cycle -> (r, b)
 
     def command_mode(self, mode: str) -> None:
@@ -374,11 +374,11 @@ class FineAdcs:
     def _geometry(self, t: float):
         """Onboard (r, v, Sun unit, line of sight unit or None) at t, ECI. Kept for the
         cycle's control step (`control` empties it), while the ephemeris gives the same Sun:
-        the guidance asks for t twice."""
+        the guidance asks for t, t + T, then t again."""
         sun_m = self._sun_eci_m(t)
-        kept = self._geometry_kept
-        if kept is not None and kept[0] == t and kept[1] is sun_m:
-            return kept[2]
+        kept = self._geometry_kept.get(t)
+        if kept is not None and kept[0] is sun_m:
+            return kept[1]
         r, v = self.nav.state_at(t)
         los = None
         if self.relnav is not None:
@@ -387,13 +387,13 @@ class FineAdcs:
             d = R_eci_lvlh(r, v) @ rho - p
             los = d / np.linalg.norm(d)
         geometry = (r, v, _unit_difference(sun_m, r), los)
-        self._geometry_kept = (t, sun_m, geometry)
+        self._geometry_kept[t] = (sun_m, geometry)
         return geometry
 
     def control(self, t: float) -> Commands:
         """This cycle's commands from the current estimate (after `ingest`)."""
         c, st = self.c, self.mekf.state
-        self._geometry_kept = None
+        self._geometry_kept = {}
         wheel_cmd, dipole, ideal, g = np.zeros(3), np.zeros(3), None, None
         if st is not None and self.nav.initialised and self.gains is not None:
             g = self.guidance.step(t, self.T, st.q_eci_body, self._geometry)
