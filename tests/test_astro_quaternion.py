@@ -247,6 +247,9 @@ def test_compiled_helpers_equal_the_python_ones_bit_for_bit():
         assert np.array_equal(compiled.error_rotvec(a, near), q_to_rotvec(q_mul(q_conj(a), near)))
         angle = float(u[0])
         assert np.array_equal(compiled.R3(angle), R3(angle))
+        R = q_to_R(b / np.linalg.norm(b))
+        turn = float(v[0]) * 1e-3  # an Earth-rotation angle's size
+        assert np.array_equal(compiled.R3_turned(turn, R), R3(turn) @ R)
 
 
 def _ref_R_to_q(R):

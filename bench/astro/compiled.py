@@ -77,6 +77,13 @@ def R3(angle_rad):
 
 
 @njit(cache=True)
+def R3_turned(angle_rad, R):
+    """``R3(angle) @ R``: a rotation turned about the pole (an Earth orientation advanced at
+    the Earth rotation angle's rate)."""
+    return R3(angle_rad) @ R
+
+
+@njit(cache=True)
 def q_to_rotvec(q):
     """Rotation vector, θ in [0, π] (`bench.astro.quaternion.q_to_rotvec`)."""
     if q[0] < 0.0:

@@ -14,7 +14,7 @@ from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
-from bench.astro.frames import R3, R_ecef_eci, R_ecef_eci_gmst
+from bench.astro.frames import R_ecef_eci, R_ecef_eci_gmst
 from bench.astro.time import Epoch
 from bench.geomag.models import field_ecef_T, load_field_model
 
@@ -50,7 +50,7 @@ class OnboardField:
             R = R_ecef_eci_gmst(e) if self.frame == "gmst" else R_ecef_eci(e)
             self._anchor = (t_s, R)
             return R
-        return R3(self._w_earth * (t_s - self._anchor[0])) @ self._anchor[1]
+        return compiled.R3_turned(self._w_earth * (t_s - self._anchor[0]), self._anchor[1])
 
     def b_eci_T(self, t_s: float, r_eci_m: np.ndarray) -> np.ndarray:
         """Model field at onboard ECI position r (onboard frame), T. The last answer is kept:
@@ -88,5 +88,5 @@ class OnboardField:
 def _turned_field(angle_rad, R_anchor, r_eci_m, dipole, m_ecef_Am2, coef, dt_yr, nmax):
     """`OnboardField.b_eci_T` between full Earth-model evaluations, compiled: the field at
     ``R r`` in ECI with ``R = R3(angle) R_anchor``."""
-    R = compiled.R3(angle_rad) @ R_anchor
+    R = compiled.R3_turned(angle_rad, R_anchor)
     return R.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, R @ r_eci_m)

@@ -61,7 +61,7 @@ class EnvironmentSample:
 
     def R_ecef_eci_at(self, t_s: float) -> np.ndarray:
         """The truth GCRF->ITRS rotation at t_s, advanced from t_k by the Earth rotation angle."""
-        return _turned(W_EARTH_ERA_RADPS * (t_s - self.t_s), self.R_ecef_eci)
+        return compiled.R3_turned(W_EARTH_ERA_RADPS * (t_s - self.t_s), self.R_ecef_eci)
 
     def b_eci_at(self, t_s: float) -> np.ndarray:
         """The truth field at t_s, interpolated linearly between t_k and t_k + T."""
@@ -123,12 +123,6 @@ class EnvironmentStage:
 
 
 @njit(cache=True)
-def _turned(angle_rad, R):
-    """``R3(angle) R``: a rotation turned about the pole, compiled."""
-    return compiled.R3(angle_rad) @ R
-
-
-@njit(cache=True)
 def _body_field_and_height(q_eci_body, b_eci_T, r_ecef_m):
     """The field in body axes, ``q* ⊗ b ⊗ q`` (`quaternion.q_rotate`), and the height above
     WGS-84 (`frames.ecef_to_geodetic`, ERFA's gc2gd), compiled; ok False for ERFA's error."""
@@ -144,11 +138,11 @@ def _rotation_and_field(dt_slow_s, R_slow, r, v, period_s, dipole, m_ecef_Am2, c
     `dt_slow_s` ago turned at the ERA rate), the field there and at t + T (position predicted
     as r + v T + g T² / 2, g = -μ r / |r|³) in ECI, and r in ECEF. ``three`` is 3.0, an
     argument so that |r|³ stays libm's ``pow`` as numpy evaluates it."""
-    R = compiled.R3(W_EARTH_ERA_RADPS * dt_slow_s) @ R_slow
+    R = compiled.R3_turned(W_EARTH_ERA_RADPS * dt_slow_s, R_slow)
     g = -MU_EARTH_M3PS2 * r / math.pow(np.sqrt(r @ r), three)
     r_next = r + v * period_s + 0.5 * g * period_s * period_s
     r_ecef = R @ r
     b = R.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, r_ecef)
-    R_next = compiled.R3(W_EARTH_ERA_RADPS * period_s) @ R
+    R_next = compiled.R3_turned(W_EARTH_ERA_RADPS * period_s, R)
     b_next = R_next.T @ field_ecef_T(dipole, m_ecef_Am2, coef, dt_yr, nmax, R_next @ r_next)
     return R, b, b_next, r_ecef

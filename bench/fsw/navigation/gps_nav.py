@@ -18,7 +18,6 @@ from numba import njit
 from bench.astro import compiled, numpy_lapack
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_ERA_RADPS
 from bench.astro.frames import (
-    R3,
     R_ecef_eci,
     R_ecef_eci_gmst_after,
     from_rotating,
@@ -193,7 +192,7 @@ class GpsNavigator:
         k = math.floor(t_s / IAU_HOLD_S)
         if self._iau_full is None or self._iau_full[0] != k:
             self._iau_full = (k, R_ecef_eci(self.epoch.plus_seconds(k * IAU_HOLD_S)))
-        return R3(W_EARTH_ERA_RADPS * (t_s - k * IAU_HOLD_S)) @ self._iau_full[1]
+        return compiled.R3_turned(W_EARTH_ERA_RADPS * (t_s - k * IAU_HOLD_S), self._iau_full[1])
 
     def _to_eci(self, t_s, r_ecef, v_ecef):
         return from_rotating(*self._earth(t_s), r_ecef, v_ecef)
