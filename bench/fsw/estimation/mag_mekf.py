@@ -588,26 +588,7 @@ class MagMekf:
         if abs(float(t_s) - s.t_s) > 1e-6:
             raise ValueError(f"update at t = {t_s} s but the estimate is at {s.t_s} s: "
                              "propagate() first")
-        c = self.config
-        bias_col = self._extra_cols[2]
-        ok, nu, S, nis, applied, _, q, w, P, extra = kernels.mag_update(
-            s.q_eci_body, s.w_body_radps, s.P, np.asarray(b_meas_body_T, dtype=float),
-            np.asarray(b_model_eci_T, dtype=float), c.mag_noise_T, c.normalize_field,
-            bias_col, s.mag_bias_T if bias_col >= 0 else _NONE3, c.linearization_noise,
-            c.gate_nis, 2.0, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
-            self._extra_cols)
-        if not ok:
-            raise ValueError("cannot normalise a zero field vector")
-        s.innovation, s.nis = nu, nis
-        if score:
-            s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
-        if not applied:  # an outlier (e.g. a reading with the rods on): not applied
-            s.n_rejected += 1
-        else:
-            s.q_eci_body, s.w_body_radps, s.P = q, w, P
-            s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
-        self._guard(nis)
-        return nu.copy()
+        return self._mag_reading(s.t_s, b_meas_body_T, b_model_eci_T, None, None, score)
 
     def update_mag_at(self, t_s: float, b_meas_body_T: np.ndarray, b_model_eci_T: np.ndarray,
                       torque_body_Nm: np.ndarray | None = None, *,
@@ -618,19 +599,26 @@ class MagMekf:
         s = self._require_state()
         if float(t_s) - s.t_s < -1e-9:
             raise ValueError(f"cannot propagate backwards from t = {s.t_s} s to {t_s} s")
-        c = self.config
-        b_model = np.asarray(b_model_eci_T, dtype=float)
+        return self._mag_reading(float(t_s), b_meas_body_T, b_model_eci_T, torque_body_Nm,
+                                 r_eci_m, score)
+
+    def _mag_reading(self, t_s: float, b_meas_body_T, b_model_eci_T, torque_body_Nm, r_eci_m,
+                     score: bool) -> np.ndarray:
+        """`update_mag_at`'s work (at the estimate's own time, `update_mag`'s: no
+        propagation): the compiled reading, then the score, the counts and the guard's
+        window kept."""
+        s, c = self.state, self.config
         (ok, s.q_eci_body, s.w_body_radps, s.P, extra, s.t_s, nu, S, nis, applied, recent,
          n_recent, reset) = kernels.mag_reading(
-            s.q_eci_body, s.w_body_radps, s.P, s.t_s, float(t_s), c.max_substep_s, self._J,
+            s.q_eci_body, s.w_body_radps, s.P, s.t_s, t_s, c.max_substep_s, self._J,
             self._Jinv, self._Qc,
             _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float),
-            _vec3(r_eci_m), b_model, _vec3(self._m_res), r_eci_m is not None,
-            self._with_dipole, *self._extra_cols[:2], np.asarray(b_meas_body_T, dtype=float),
-            c.mag_noise_T, c.normalize_field, self._extra_cols[2], c.linearization_noise,
-            c.gate_nis, 2.0, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
-            self._extra_cols, self._recent_window(s), len(s.recent_nis), c.reset_nis_mean,
-            self._P0)
+            _vec3(r_eci_m), np.asarray(b_model_eci_T, dtype=float), _vec3(self._m_res),
+            r_eci_m is not None, self._with_dipole, *self._extra_cols[:2],
+            np.asarray(b_meas_body_T, dtype=float), c.mag_noise_T, c.normalize_field,
+            self._extra_cols[2], c.linearization_noise, c.gate_nis, 2.0,
+            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols,
+            self._recent_window(s), len(s.recent_nis), c.reset_nis_mean, self._P0)
         s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
         if not ok:
             raise ValueError("cannot normalise a zero field vector")
