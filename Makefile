@@ -1,7 +1,7 @@
 # Two entry points (README): `make demo` runs the default scenario, `make test` runs the tests.
 # The interpreter for .venv: Debian's /usr/bin/python3 where it is 3.11 or newer and has venv,
 # else python3. Under Debian's build (libpython linked into the executable) the closed-loop
-# runs take 3-15 % less time than under this machine's pyenv build (--enable-shared, no
+# runs take 3-16 % less time than under this machine's pyenv build (--enable-shared, no
 # --enable-optimizations): docs/performance.md, "The interpreter". `make PYTHON=...` picks
 # another.
 PYTHON ?= $(shell /usr/bin/python3 -c 'import sys, ensurepip; sys.exit(sys.version_info < (3, 11))' \
