@@ -52,6 +52,7 @@ from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.magnetic_lqr import asymptotic_lqr_gain, averaged_projection_lvlh
 from bench.fsw.control.pd import errors_kernel
 from bench.fsw.control.periodic_lqr import periodic_lqr_gains
+from bench.fsw.control.rods import _dipole_for_torque
 from bench.fsw.estimation.hypotheses import HYPOTHESIS_COUNTS, attitude_hypotheses
 from bench.fsw.estimation.mag_mekf import MagMekf, MagMekfConfig, rate_from_two_field_samples
 from bench.fsw.estimation.message import estimate_message
@@ -562,7 +563,7 @@ def _pointing_dipole(law, K, kp, kd, angle_vec, rate_rel, b_body, duty, m_max, c
     the periodic-LQR hold's ``m = −K(t) x`` (x = [angle, rate]) and its torque ``m × b`` over
     the duty; else the ideal torque of the asymptotic LQR ``−K x`` or the PD law
     ``−Kp θ − Kd ω`` (Eqs 61-63; minus the estimated torque bias with ``feedforward_bias``)
-    and its least-squares dipole (`rods.dipole_for_torque`, clipped or scaled); then the
+    and its least-squares dipole (`rods._dipole_for_torque`, clipped or scaled); then the
     residual dipole's cancellation ``−m_cal / duty`` (the rods act for ``duty`` of the
     cycle, the dipole all of it; with ``cancel_error`` plus the estimated error) and the
     per-axis limit (`bdot._saturate`). Returns (ideal torque, dipole)."""
@@ -576,8 +577,7 @@ def _pointing_dipole(law, K, kp, kd, angle_vec, rate_rel, b_body, duty, m_max, c
             ideal = -kp * angle_vec - kd * rate_rel
         if feedforward_bias:
             ideal = ideal - torque_bias
-        m = compiled.cross3(b_body, ideal) / (b_body @ b_body)
-        m_law = np.clip(m, -m_max, m_max) if clip else _saturate(m, m_max)
+        m_law = _dipole_for_torque(ideal, b_body, m_max, clip)
     m_ff = np.zeros(3)
     if cancel_dipole:
         m_ff = -(m_cal + dipole_error if cancel_error else m_cal) / duty

@@ -8,14 +8,23 @@ when u is perpendicular to B. It is then limited to m_max per axis:
 """
 
 import numpy as np
+from numba import njit
 
-from bench.astro.vector import cross3
-from bench.fsw.control.bdot import saturate_per_axis
+from bench.astro import compiled
+from bench.fsw.control.bdot import _saturate
 
 
 def dipole_for_torque(u_body_Nm: np.ndarray, b_body_T: np.ndarray, m_max_Am2: float,
                       method: str = "projection") -> np.ndarray:
-    m = cross3(b_body_T, u_body_Nm) / float(b_body_T @ b_body_T)
-    if method == "clip":
-        return np.clip(m, -m_max_Am2, m_max_Am2)
-    return saturate_per_axis(m, m_max_Am2)
+    """The least-squares dipole for the ideal torque, limited per axis ("projection" or
+    "clip"); compiled: `_dipole_for_torque`."""
+    return _dipole_for_torque(np.asarray(u_body_Nm, dtype=float),
+                              np.asarray(b_body_T, dtype=float), float(m_max_Am2),
+                              method == "clip")
+
+
+@njit(cache=True)
+def _dipole_for_torque(u, b, m_max, clip):
+    """``m = (b × u) / |b|²``, then clipped per axis (clip) or scaled (`bdot._saturate`)."""
+    m = compiled.cross3(b, u) / (b @ b)
+    return np.clip(m, -m_max, m_max) if clip else _saturate(m, m_max)
