@@ -166,8 +166,9 @@ def _cmd_montecarlo(args) -> int:
                              args.runs, time.perf_counter() - t0, workers,
                              overrides=list(args.set or ()), duration_s=args.duration)
     for req, r in summary["requirements"].items():
-        print(f"{req}: {r['passed']}/{r['n']} runs passed (95 % interval "
-              f"[{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}])")
+        unverified = f"; {r['not_verified']} not verified" if r["not_verified"] else ""
+        print(f"{req}: {r['passed']}/{r['passed'] + r['failed']} runs passed (95 % interval "
+              f"[{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}]){unverified}")
     print(f"{s.scenario.name}: {len(records)}/{args.runs} runs in {summary['wall_s']:.1f} s "
           f"on {workers}; outputs in {out}/")
     if interrupted:

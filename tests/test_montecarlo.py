@@ -12,9 +12,9 @@ import pytest
 import tomli_w
 
 from bench.cli import main
+from bench.intervals import wilson_interval
 from bench.montecarlo.audit import audit, mismatches
 from bench.montecarlo.dispersions import load_run, run_spec
-from bench.montecarlo.report import wilson_interval
 from bench.montecarlo.runner import run_campaign, run_case
 from bench.scenario.errors import ScenarioError
 from bench.scenario.loader import load_raw, load_scenario
@@ -172,7 +172,9 @@ def test_cli_campaign_outputs(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs_finished"] == 3 and summary["audit_mismatches"] == 0
     req = summary["requirements"]["SIM-1"]
-    assert req["ci95"] == pytest.approx(list(wilson_interval(req["passed"], 3)))
+    assert req["n"] == 3 and req["passed"] + req["failed"] + req["not_verified"] == 3
+    assert req["ci95"] == pytest.approx(list(wilson_interval(req["passed"],
+                                                             req["passed"] + req["failed"])))
     rows = (out / "runs.csv").read_text().splitlines()
     assert len(rows) == 4 and "applied:spacecraft.inertia_kgm2" in rows[0]
     md = (out / "campaign.md").read_text()
@@ -184,6 +186,53 @@ def test_cli_campaign_outputs(tmp_path, capsys):
     replay = json.loads((tmp_path / "replay" / "summary.json").read_text())
     row = next(r for r in rows[1:] if r.startswith("1,"))
     assert str(replay["seed"]) == row.split(",")[1]
+
+
+def _check(requirement, metric, status, value=1.0):
+    return {"requirement": requirement, "metric": metric, "value": value, "threshold": 2.0,
+            "unit": "deg", "comparator": "<", "margin": None if value is None else 2.0 - value,
+            "status": status}
+
+
+def test_campaign_statistics_leave_unverified_runs_out_of_the_rate():
+    """The matrix rules of `bench check` (bench/verify/campaign.py), run by run, on hand-made
+    records: A has two checks, B one. Run 0 passes both; run 1 fails A's first check; run 2
+    flew too short for A's second check (not evaluated: A incomplete, not verified) and
+    passes B; run 3 aborted (status error) after passing its checks, which then verify
+    nothing, and fails every requirement as a run that raised; run 4 raised before flying
+    (no checks). So A: 1 passed, 3 failed, 1 not verified; B: 2 passed, 2 failed, 1 not
+    verified (run 1 has no B check: B not evaluated there). Expected counts by those rules;
+    the intervals from `wilson_interval` (tested here against Agresti & Coull)."""
+    from bench.montecarlo.report import statistics
+    from bench.montecarlo.runner import RunRecord
+
+    def run(i, status, checks):
+        return RunRecord(index=i, status=status, checks=checks)
+
+    records = [
+        run(0, "passed", [_check("A", "x", "passed"), _check("A", "y", "passed"),
+                          _check("B", "z", "passed")]),
+        run(1, "failed", [_check("A", "x", "failed", 3.0), _check("A", "y", "passed")]),
+        run(2, "passed", [_check("A", "x", "passed"), _check("A", "y", "not evaluated", None),
+                          _check("B", "z", "passed")]),
+        run(3, "error", [_check("A", "x", "passed"), _check("A", "y", "passed"),
+                         _check("B", "z", "passed")]),
+        run(4, "error", []),
+    ]
+    stats = statistics(records)
+    a, b = stats["requirements"]["A"], stats["requirements"]["B"]
+    assert (a["n"], a["passed"], a["failed"], a["not_verified"]) == (5, 1, 3, 1)
+    assert (b["n"], b["passed"], b["failed"], b["not_verified"]) == (5, 2, 2, 1)
+    assert a["rate"] == pytest.approx(1 / 4) and b["rate"] == pytest.approx(2 / 4)
+    assert a["ci95"] == pytest.approx(list(wilson_interval(1, 4)))
+    assert b["ci95"] == pytest.approx(list(wilson_interval(2, 4)))
+    # per check: the aborted run's passed checks and the short run's are not evaluated,
+    # and only evaluated values enter the percentiles and the worst runs
+    x, y = stats["checks"]["A x"], stats["checks"]["A y"]
+    assert (x["passed"], x["failed"], x["not_verified"]) == (2, 1, 1)
+    assert (y["passed"], y["failed"], y["not_verified"]) == (2, 0, 2)
+    assert x["max"] == 3.0 and [w["run"] for w in x["worst_runs"]] == [1, 0, 2]
+    assert stats["checks"]["B z"]["rate"] == pytest.approx(1.0)
 
 
 def test_wilson_interval_reference_values():

@@ -9,24 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.intervals import wilson_interval
 from bench.montecarlo.runner import RunRecord
-
-Z95 = 1.959963984540054  # two-sided 95 % normal quantile
-
-
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (Wilson 1927; Agresti & Coull 1998).
-
-    >>> [round(x, 4) for x in wilson_interval(10, 10)]
-    [0.7225, 1.0]
-    """
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
+from bench.verify.campaign import natural_key, requirement_verdict, status_for_verification
 
 
 def _flat(value) -> str:
@@ -60,9 +45,16 @@ def write_runs_csv(records: list[RunRecord], path: Path) -> None:
 
 
 def statistics(records: list[RunRecord]) -> dict:
-    """Per check: n, passed, rate, Wilson 95 % CI, p50/p95/p99/min/max; per requirement: a run
-    passes the requirement when every check of that requirement passed (errors count as
-    failures)."""
+    """Per check and per requirement: the runs that verified it (passed or failed), their
+    success rate with a Wilson 95 % interval, and the runs that did not (``not_verified``);
+    per check also p50/p95/p99/min/max of its finite values.
+
+    The rules of `bench check`'s matrix (bench.verify.campaign), run by run: a check of a
+    run that raised or aborted verifies nothing it did not fail; a run passes a requirement
+    when every check of it passed and fails it when one failed; a run whose checks of it
+    were not all evaluated (a window the run did not reach: ``--duration`` shorter than the
+    requirement's) does not verify it, and is left out of the rate rather than counted as
+    a failure. A run that raised fails every requirement."""
     per_check: dict[str, dict] = {}
     for r in records:
         for c in r.checks:
@@ -70,38 +62,47 @@ def statistics(records: list[RunRecord]) -> dict:
                                                     "metric": c["metric"], "unit": c["unit"],
                                                     "comparator": c["comparator"],
                                                     "threshold": c["threshold"], "values": [],
-                                                    "passed": 0, "n": 0, "runs": []})
-            d["n"] += 1
-            d["passed"] += c["status"] == "passed"
+                                                    "statuses": [], "runs": []})
+            status = status_for_verification(r.status == "error", c["status"])
+            d["statuses"].append(status)
             v = c["value"]
-            if isinstance(v, (int, float)) and math.isfinite(v):
+            if status != "not evaluated" and isinstance(v, (int, float)) and math.isfinite(v):
                 d["values"].append(float(v))
-            d["runs"].append((r.index, c.get("margin")))
+            if status != "not evaluated":
+                d["runs"].append((r.index, c.get("margin")))
     out_checks = {}
     for cid, d in per_check.items():
         vals = np.array(d["values"])
-        lo, hi = wilson_interval(d["passed"], d["n"])
         pct = {f"p{q}": float(np.percentile(vals, q)) for q in (50, 95, 99)} if len(vals) else {}
         worst = sorted((m, i) for i, m in d["runs"] if isinstance(m, (int, float))
                        and math.isfinite(m))[:5]
         out_checks[cid] = {k: d[k] for k in ("requirement", "metric", "unit", "comparator",
-                                             "threshold", "n", "passed")} | {
-            "rate": d["passed"] / d["n"] if d["n"] else math.nan, "ci95": [lo, hi],
+                                             "threshold")} | _rate(d["statuses"]) | {
             "min": float(vals.min()) if len(vals) else None,
             "max": float(vals.max()) if len(vals) else None, **pct,
             "worst_runs": [{"run": i, "margin": m} for m, i in worst]}
-    reqs = sorted({c["requirement"] for c in out_checks.values()})
     out_reqs = {}
-    for req in reqs:
-        n = len(records)
-        ok = sum(1 for r in records if r.status != "error" and r.checks and all(
-            c["status"] == "passed" for c in r.checks if c["requirement"] == req))
-        lo, hi = wilson_interval(ok, n)
-        out_reqs[req] = {"n": n, "passed": ok, "rate": ok / n if n else math.nan,
-                         "ci95": [lo, hi],
-                         "checks": [cid for cid, c in out_checks.items()
-                                    if c["requirement"] == req]}
+    for req in sorted({c["requirement"] for c in out_checks.values()}, key=natural_key):
+        verdicts = []
+        for r in records:
+            statuses = [status_for_verification(r.status == "error", c["status"])
+                        for c in r.checks if c["requirement"] == req]
+            verdicts.append("failed" if r.status == "error" else
+                            requirement_verdict(statuses) if statuses else "not evaluated")
+        out_reqs[req] = _rate(verdicts) | {
+            "checks": [cid for cid, c in out_checks.items() if c["requirement"] == req]}
     return {"checks": out_checks, "requirements": out_reqs}
+
+
+def _rate(verdicts: list[str]) -> dict:
+    """n (runs), passed, failed, not_verified (not evaluated or incomplete), the success rate
+    over the verified runs and its Wilson 95 % interval (the whole [0, 1] when none was)."""
+    n_pass, n_fail = verdicts.count("passed"), verdicts.count("failed")
+    verified = n_pass + n_fail
+    lo, hi = wilson_interval(n_pass, verified)
+    return {"n": len(verdicts), "passed": n_pass, "failed": n_fail,
+            "not_verified": len(verdicts) - verified,
+            "rate": n_pass / verified if verified else math.nan, "ci95": [lo, hi]}
 
 
 def write_plots(records: list[RunRecord], stats: dict, plot_dir: Path) -> list[Path]:
@@ -150,6 +151,10 @@ def _finite(x):
     return x
 
 
+def _rate_text(rate: float) -> str:
+    return f"{rate:.3f}" if math.isfinite(rate) else "—"
+
+
 def _fmt(v) -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
 
@@ -174,18 +179,24 @@ def write_campaign(out: Path, scenario: str, scenario_file: str, campaign_seed: 
              f"{wall_s:.1f} s wall on {workers}.", "",
              "Replay any run with its full log: `" + replay.format(i="I") + "`.", "",
              "## Requirements verification matrix", "",
-             "| requirement | runs passed | success rate | 95 % interval (Wilson) |",
-             "|---|---|---|---|"]
+             "Success rates are over the runs that verified the requirement (passed or "
+             "failed); a run that did not reach a check's window (not evaluated, or only "
+             "some of the requirement's checks evaluated) is counted under *not verified*, "
+             "not as a failure; a run that raised fails every requirement.", "",
+             "| requirement | passed | failed | not verified | success rate | "
+             "95 % interval (Wilson) |",
+             "|---|---|---|---|---|---|"]
     for req, r in stats["requirements"].items():
-        lines.append(f"| {req} | {r['passed']}/{r['n']} | {r['rate']:.3f} | "
-                     f"[{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}] |")
+        lines.append(f"| {req} | {r['passed']} | {r['failed']} | {r['not_verified']} | "
+                     f"{_rate_text(r['rate'])} | [{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}] |")
     lines += ["", "## Checks", "",
-              "| check | threshold | passed | p50 | p95 | p99 | worst |",
-              "|---|---|---|---|---|---|---|"]
+              "| check | threshold | passed | failed | not evaluated | p50 | p95 | p99 | worst |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for cid, c in stats["checks"].items():
         worst = c["max"] if c["comparator"] in ("<", "<=") else c["min"]
         lines.append(f"| {cid} | {c['comparator']} {c['threshold']:g} {c['unit']} | "
-                     f"{c['passed']}/{c['n']} | {_fmt(c.get('p50'))} | {_fmt(c.get('p95'))} | "
+                     f"{c['passed']} | {c['failed']} | {c['not_verified']} | "
+                     f"{_fmt(c.get('p50'))} | {_fmt(c.get('p95'))} | "
                      f"{_fmt(c.get('p99'))} | {_fmt(worst)} |")
     lines += ["", "## Worst runs", ""]
     for cid, c in stats["checks"].items():

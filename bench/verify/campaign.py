@@ -72,9 +72,25 @@ def natural_key(requirement: str) -> tuple:
 
 def effective_status(run: RunResult, check: CheckResult) -> str:
     """A check's status for verification: a run that aborted verifies nothing it did not fail."""
-    if run.status == "aborted" and check.status != "failed":
+    return status_for_verification(run.status == "aborted", check.status)
+
+
+def status_for_verification(run_aborted: bool, check_status: str) -> str:
+    """`effective_status` on the bare statuses (for records that are not `RunResult`s)."""
+    if run_aborted and check_status != "failed":
         return "not evaluated"
-    return check.status
+    return check_status
+
+
+def requirement_verdict(statuses: list[str]) -> str:
+    """The verdict of a requirement from its checks' (effective) statuses (module docstring):
+    failed if one failed, passed if all passed, not evaluated if none was, else incomplete."""
+    n_pass = statuses.count("passed")
+    if "failed" in statuses:
+        return "failed"
+    if n_pass == len(statuses):
+        return "passed"
+    return "not evaluated" if n_pass == 0 else "incomplete"
 
 
 @dataclass(frozen=True)
@@ -121,14 +137,7 @@ def build_rvm(results: list[RunResult]) -> list[RvmRow]:
         statuses = [s for _, _, s in entries]
         n_pass, n_fail = statuses.count("passed"), statuses.count("failed")
         n_ne = len(statuses) - n_pass - n_fail
-        if n_fail:
-            verdict = "failed"
-        elif n_pass == len(statuses):
-            verdict = "passed"
-        elif n_pass == 0:
-            verdict = "not evaluated"
-        else:
-            verdict = "incomplete"
+        verdict = requirement_verdict(statuses)
         evaluated = [(r, c) for r, c, s in entries
                      if s != "not evaluated" and c.margin is not None and c.value is not None]
         dims = {UNITS.get(c.unit, (c.unit, 1.0))[0] for _, c in evaluated}

@@ -40,7 +40,7 @@ from bench.fsw.control.bdot import bdot_gain
 from bench.fsw.control.magnetic_gains import magnetic_pd_gains
 from bench.fsw.control.periodic_lqr import periodic_lqr_gains
 from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
-from bench.montecarlo.report import wilson_interval
+from bench.intervals import wilson_interval
 
 DEG = math.pi / 180.0
 INERTIA_KGM2 = np.array([3.78, 3.80, 1.21])  # paper Table XVII
