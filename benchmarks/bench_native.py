@@ -97,6 +97,8 @@ def main() -> None:
             stdout, _ = child.communicate()
             if child.returncode:
                 sys.exit(f"{name}: the run failed (exit {child.returncode})")
+            if not out.exists():
+                sys.exit(f"{name}: perf recorded nothing (is kernel.perf_event_paranoid > 2?)")
             wall = float(stdout.split()[-1])
             rows = _shares(out, child.pid)
         groups: dict[str, float] = {}
