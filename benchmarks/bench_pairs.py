@@ -35,8 +35,12 @@ print(json.dumps(one_run(sys.argv[1], float(sys.argv[2]))))
 
 
 def side(spec: str) -> tuple[str, Path]:
-    """`PYTHON[:TREE]` -> (interpreter, tree)."""
+    """`PYTHON[:TREE]` -> (interpreter, tree); a relative interpreter path is taken from the
+    directory this script runs in (the runs start in their tree), its symlinks kept (a
+    venv's python is one)."""
     python, _, tree = spec.partition(":")
+    if os.sep in python:
+        python = os.path.abspath(python)
     tree_path = Path(tree).resolve() if tree else TREE
     if not (tree_path / "bench").is_dir():
         raise SystemExit(f"bench_pairs: {spec!r}: {tree_path} holds no bench/ package")

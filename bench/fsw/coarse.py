@@ -343,15 +343,15 @@ class CoarseAdcs:
             if self.prev is None:
                 return
             self._start_filters(m.t_s)
-        # a diverging filter overflows on its way to NaN: detected in _run_filter, no warning
-        with np.errstate(over="ignore", invalid="ignore"):
-            while not self._run_filter(self.mekf, m, r, b_model):
-                if not self.rivals:  # diverged: restart from the next two readings
-                    self.mekf.state = None
-                    self.filter_restarts += 1
-                    return
-                self.mekf = self.rivals.pop(0)  # the next hypothesis takes this reading too
-            self.rivals = [f for f in self.rivals if self._run_filter(f, m, r, b_model)]
+        # a diverging filter overflows on its way to NaN: detected in _run_filter (the
+        # reading is compiled, its score silenced: MagMekf._mag_reading)
+        while not self._run_filter(self.mekf, m, r, b_model):
+            if not self.rivals:  # diverged: restart from the next two readings
+                self.mekf.state = None
+                self.filter_restarts += 1
+                return
+            self.mekf = self.rivals.pop(0)  # the next hypothesis takes this reading too
+        self.rivals = [f for f in self.rivals if self._run_filter(f, m, r, b_model)]
         if self.rivals:
             self._resolve_bank(m.t_s)
 

@@ -211,6 +211,10 @@ class MagMekfConfig:
 class MagMekfState:
     """The filter's runtime state (the error state itself is zero between updates).
 
+    Its arrays are its own: the compiled readings (`MagMekf.update_mag_at`, `update_mag`,
+    `update_attitudes`) write the new estimate into them in place, every other change assigns
+    new arrays. Copy one to keep its value (`estimate_message` does).
+
     q_eci_body: attitude estimate q̂, maps body components to ECI, scalar-first, unit.
     w_body_radps: body rate estimate ω̂ (body relative to ECI, body axes).
     P: covariance of the error state [δθ (rad), δω (rad/s)(, δτ_b (N m))], body axes, 6x6
@@ -408,6 +412,7 @@ class MagMekf:
         self._P0 = self.initial_covariance()  # the divergence guard's, in the kernels
         # the propagation models a residual dipole's torque: a calibrated one or its error
         self._with_dipole = self._m_res is not None or config.dipole_slice is not None
+        self._nu, self._S = np.zeros(3), np.zeros((3, 3))  # a reading's ν and S (`_mag_reading`)
         self.state: MagMekfState | None = None
 
     def set_rate_noise(self, rate_noise_radps2_rtHz: float) -> None:
@@ -550,22 +555,20 @@ class MagMekf:
             (np.zeros((n, 3)), np.zeros((n, 3)))
         scale = np.ones(n) if torque_bias_scale is None else \
             np.asarray(torque_bias_scale, dtype=float)
-        (s.q_eci_body, s.w_body_radps, s.P, extra, s.t_s, nus, nis, applied, recent, n_recent,
-         resets) = kernels.attitude_readings(
-            s.q_eci_body, s.w_body_radps, s.P, s.t_s, times,
-            np.asarray(q_meas_eci_body, dtype=float), *env, scale, use_env, c.max_substep_s,
-            self._J, self._Jinv, self._Qc,
+        recent = self._recent_window(s)
+        s.t_s, nus, nis, n_rejected, n_recent, resets = kernels.attitude_readings_into(
+            s.q_eci_body, s.w_body_radps, s.P, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
+            s.t_s, times, np.asarray(q_meas_eci_body, dtype=float), *env, scale, use_env,
+            c.max_substep_s, self._J, self._Jinv, self._Qc,
             _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float),
             _NONE3 if h_wheels_body_Nms is None else np.asarray(h_wheels_body_Nms, float),
             _vec3(self._m_res), self._with_dipole, *self._extra_cols[:2],
-            np.asarray(R_body_rad2, dtype=float), c.gate_nis,
-            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols,
-            self._recent_window(s), len(s.recent_nis), c.reset_nis_mean, self._P0)
-        s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
+            np.asarray(R_body_rad2, dtype=float), c.gate_nis, self._extra_cols, recent,
+            len(s.recent_nis), c.reset_nis_mean, self._P0)  # the state in place, as a reading's
         s.recent_nis = recent[:n_recent].tolist()
         s.n_covariance_resets += resets
-        s.n_rejected += int(n - np.count_nonzero(applied))
-        s.innovation, s.nis = nus[-1].copy(), float(nis[-1])
+        s.n_rejected += n_rejected
+        s.innovation, s.nis = nus[-1].copy(), nis
         return nus
 
     def update_mag(self, t_s: float, b_meas_body_T: np.ndarray,
@@ -605,26 +608,28 @@ class MagMekf:
     def _mag_reading(self, t_s: float, b_meas_body_T, b_model_eci_T, torque_body_Nm, r_eci_m,
                      score: bool) -> np.ndarray:
         """`update_mag_at`'s work (at the estimate's own time, `update_mag`'s: no
-        propagation): the compiled reading, then the score, the counts and the guard's
-        window kept."""
+        propagation): the compiled reading (`kernels.mag_reading_into`: the state written
+        back into its own arrays, `MagMekfState`), then the score, the counts and the guard's
+        window."""
         s, c = self.state, self.config
-        (ok, s.q_eci_body, s.w_body_radps, s.P, extra, s.t_s, nu, S, nis, applied, recent,
-         n_recent, reset) = kernels.mag_reading(
-            s.q_eci_body, s.w_body_radps, s.P, s.t_s, t_s, c.max_substep_s, self._J,
-            self._Jinv, self._Qc,
+        recent = self._recent_window(s)
+        ok, s.t_s, nis, applied, n_recent, reset = kernels.mag_reading_into(
+            s.q_eci_body, s.w_body_radps, s.P, (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T),
+            s.t_s, t_s, c.max_substep_s, self._J, self._Jinv, self._Qc,
             _NONE3 if torque_body_Nm is None else np.asarray(torque_body_Nm, float),
             _vec3(r_eci_m), np.asarray(b_model_eci_T, dtype=float), _vec3(self._m_res),
             r_eci_m is not None, self._with_dipole, *self._extra_cols[:2],
             np.asarray(b_meas_body_T, dtype=float), c.mag_noise_T, c.normalize_field,
-            self._extra_cols[2], c.linearization_noise, c.gate_nis, 2.0,
-            (s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T), self._extra_cols,
-            self._recent_window(s), len(s.recent_nis), c.reset_nis_mean, self._P0)
-        s.torque_bias_Nm, s.dipole_error_Am2, s.mag_bias_T = extra
+            self._extra_cols[2], c.linearization_noise, c.gate_nis, 2.0, self._extra_cols,
+            recent, len(s.recent_nis), c.reset_nis_mean, self._P0, self._nu, self._S)
         if not ok:
             raise ValueError("cannot normalise a zero field vector")
+        nu = self._nu.copy()
         s.innovation, s.nis = nu, nis
-        if score:
-            s.neg_log_likelihood += 0.5 * (nis + float(np.linalg.slogdet(2.0 * math.pi * S)[1]))
+        if score:  # a diverging filter's S overflows on its way to NaN: its caller's test
+            with np.errstate(over="ignore", invalid="ignore"):
+                logdet = float(np.linalg.slogdet(2.0 * math.pi * self._S)[1])
+            s.neg_log_likelihood += 0.5 * (nis + logdet)
         if not applied:  # an outlier (e.g. a reading with the rods on): not applied
             s.n_rejected += 1
         s.recent_nis = recent[:n_recent].tolist()
