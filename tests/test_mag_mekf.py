@@ -202,6 +202,32 @@ def test_one_update_removes_a_small_attitude_error_across_the_field(normalize):
     assert np.linalg.norm(residual) < 0.01 * np.linalg.norm(dtheta_true)
 
 
+def test_an_estimate_taken_before_a_reading_keeps_its_values():
+    """The compiled readings write the state into its own arrays (MagMekfState): an estimate
+    message taken before a reading (the loop keeps one per record) must not change with it,
+    while the state itself moves; the same for the innovation a reading returns."""
+    from bench.astro.time import Epoch
+    from bench.fsw.estimation.message import estimate_message
+    from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator
+
+    rng = np.random.default_rng(5)
+    f = MagMekf(MagMekfConfig(), INERTIA)
+    f.initialize(q_normalize(rng.normal(size=4)), np.array([1e-3, -2e-3, 5e-4]), 0.0)
+    nav = GpsNavigator(GpsNavConfig(), Epoch.from_iso("2026-03-21T12:00:00"))
+    b_eci = np.array([1.5e-5, -2.0e-5, 2.5e-5])
+    est = estimate_message(f.state, nav, 0.0)
+    q0, w0 = est.q_eci_body.copy(), est.w_body_radps.copy()
+    q_state = f.state.q_eci_body
+    nus = []
+    for t in (1.0, 2.0):
+        b_meas = q_rotate(q_from_rotvec(rng.normal(scale=0.05, size=3)),
+                          predicted_field_body(f.state.q_eci_body, b_eci))
+        nus.append(f.update_mag_at(t, b_meas, b_eci))
+    assert f.state.q_eci_body is q_state and not np.array_equal(q_state, q0)  # in place
+    assert np.array_equal(est.q_eci_body, q0) and np.array_equal(est.w_body_radps, w0)
+    assert not np.array_equal(nus[0], nus[1]) and nus[0] is not f.state.innovation
+
+
 def test_reset_jacobian_matches_the_quaternion_composition():
     """After q̂⁺ = q̂ ⊗ δq(a) the error log(δq(a)⁻¹ ⊗ δq(b)) is (I − ½[a×])(b − a) to second
     order (BCH); the bare b − a leaves the ½ a × b term."""
