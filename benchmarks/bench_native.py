@@ -103,7 +103,8 @@ def main() -> None:
             rows = _shares(out, child.pid)
         groups: dict[str, float] = {}
         for pct, dso in rows:
-            groups[_group(dso)] = groups.get(_group(dso), 0.0) + pct
+            label = _group(dso)
+            groups[label] = groups.get(label, 0.0) + pct
         print(f"{name}: {a.hours:g} h in {wall:.2f} s, {wall / a.hours / 3.6e3 * 1e6:.0f} us "
               f"per simulated second; the main thread's samples:")
         for label, pct in sorted(groups.items(), key=lambda kv: -kv[1]):

@@ -66,9 +66,9 @@ def statistics(records: list[RunRecord]) -> dict:
             status = status_for_verification(r.status == "error", c["status"])
             d["statuses"].append(status)
             v = c["value"]
-            if status != "not evaluated" and isinstance(v, (int, float)) and math.isfinite(v):
-                d["values"].append(float(v))
             if status != "not evaluated":
+                if isinstance(v, (int, float)) and math.isfinite(v):
+                    d["values"].append(float(v))
                 d["runs"].append((r.index, c.get("margin")))
     out_checks = {}
     for cid, d in per_check.items():
@@ -84,9 +84,8 @@ def statistics(records: list[RunRecord]) -> dict:
     out_reqs = {}
     for req in sorted({c["requirement"] for c in out_checks.values()}, key=natural_key):
         verdicts = []
-        for r in records:
-            statuses = [status_for_verification(r.status == "error", c["status"])
-                        for c in r.checks if c["requirement"] == req]
+        for r in records:  # a run that raised fails it, whatever its checks said
+            statuses = [c["status"] for c in r.checks if c["requirement"] == req]
             verdicts.append("failed" if r.status == "error" else
                             requirement_verdict(statuses) if statuses else "not evaluated")
         out_reqs[req] = _rate(verdicts) | {

@@ -465,13 +465,12 @@ def attitude_readings_into(q, w, P, extra_states, t_s, times_s, q_meas_eci_body,
     arrays, as `mag_reading_into`: q, ω, P, the extra states and the guard's window in place.
     Returns (t, innovations (n x 3), the last NIS, readings not applied, the window's count,
     resets)."""
-    tb, de, mb = extra_states
     q1, w1, P1, extra, t, nus, nis, applied, recent, n_recent, resets = attitude_readings(
         q, w, P, t_s, times_s, q_meas_eci_body, r_eci_m, b_eci_T, scale, use_env,
         max_substep_s, J, Jinv, Qc, tau, h, m_res_body_Am2, with_dipole, torque_col,
-        dipole_col, R_body_rad2, gate_nis, (tb, de, mb), extra_cols, recent_nis, n_recent,
+        dipole_col, R_body_rad2, gate_nis, extra_states, extra_cols, recent_nis, n_recent,
         reset_nis_mean, P0)
-    _write_state(q, w, P, (tb, de, mb), recent_nis, q1, w1, P1, extra, recent)
+    _write_state(q, w, P, extra_states, recent_nis, q1, w1, P1, extra, recent)
     return t, nus, nis[-1], applied.shape[0] - np.count_nonzero(applied), n_recent, resets
 
 
@@ -595,13 +594,12 @@ def mag_reading_into(q, w, P, extra_states, t_s, t_meas_s, max_substep_s, J, Jin
     ``recent_nis`` in place, ν and S into ``nu_out`` and ``S_out``. Returns (ok, t, nis,
     applied, the window's count, reset): no new array crosses back into Python, whose
     boxing cost more than the reading's arithmetic (docs/performance.md, sixteenth round)."""
-    tb, de, mb = extra_states
     ok, q1, w1, P1, extra, t, nu, S, nis, applied, recent, n_recent, reset = mag_reading(
         q, w, P, t_s, t_meas_s, max_substep_s, J, Jinv, Qc, tau, r_eci_m, b_eci_T,
         m_res_body_Am2, use_gravity, use_dipole, torque_col, dipole_col, b_meas, mag_noise_T,
-        normalize, mag_bias_col, with_linearization_noise, gate_nis, two, (tb, de, mb),
+        normalize, mag_bias_col, with_linearization_noise, gate_nis, two, extra_states,
         extra_cols, recent_nis, n_recent, reset_nis_mean, P0)
-    _write_state(q, w, P, (tb, de, mb), recent_nis, q1, w1, P1, extra, recent)
+    _write_state(q, w, P, extra_states, recent_nis, q1, w1, P1, extra, recent)
     nu_out[:] = nu
     S_out[:, :] = S
     return ok, t, nis, applied, n_recent, reset
