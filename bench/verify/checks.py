@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from bench.scenario.schema import Check
-from bench.scenario.units import from_si
+from bench.scenario.units import from_si, to_si
 from bench.verify.history import History
 from bench.verify.metrics import METRICS
 
@@ -38,6 +38,18 @@ def _window_text(check: Check) -> str:
     return f"[{w.from_s:g} s, {end}]{mode}"
 
 
+def _undecided_settle_time(settle_from: str | None, value_si: float, check: Check,
+                           window_end_s: float) -> bool:
+    """A settle time not reached (inf) by a window that ends — with the run flown, or its
+    own ``to_s`` — before the latest instant the check allows (``settle <= threshold``): the
+    samples cannot tell whether it would have settled in time (a 1 h run of a "detumbled
+    within 3 h" check), so the check is not evaluated rather than failed."""
+    if settle_from is None or value_si != float("inf") or check.comparator not in ("<", "<="):
+        return False
+    origin = check.window.from_s if settle_from == "window" else 0.0
+    return window_end_s < origin + to_si(check.threshold, check.unit) - 1e-9
+
+
 def evaluate(check: Check, history: History, end_s: float) -> CheckResult:
     t = history["t_s"]
     w = check.window
@@ -51,7 +63,11 @@ def evaluate(check: Check, history: History, end_s: float) -> CheckResult:
                   threshold=check.threshold, unit=check.unit, window=_window_text(check))
     if idx.size < 2 or w.from_s >= end_s:
         return CheckResult(**common, value=None, margin=None, status="not evaluated")
-    value = from_si(METRICS[check.metric].evaluate(history, idx), check.unit)
+    metric = METRICS[check.metric]
+    value_si = metric.evaluate(history, idx)
+    if _undecided_settle_time(metric.settle_from, value_si, check, min(to_s, end_s)):
+        return CheckResult(**common, value=None, margin=None, status="not evaluated")
+    value = from_si(value_si, check.unit)
     if check.comparator in ("<", "<="):
         margin = check.threshold - value
         ok = value < check.threshold if check.comparator == "<" else value <= check.threshold

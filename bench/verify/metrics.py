@@ -18,6 +18,9 @@ class Metric:
     dimension: str  # see bench/scenario/units.py
     doc: str
     evaluate: Callable[[History, np.ndarray], float]
+    # a settle time (inf: not settled by the window's end), measured from the epoch ("epoch")
+    # or from the window's start ("window"); None for other metrics (`checks.evaluate`)
+    settle_from: str | None = None
 
 
 def _max_rate_norm(h: History, idx: np.ndarray) -> float:
@@ -134,7 +137,7 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
            _percentile("nav_vel_err_mps", 95.0)),
     Metric("detumble_time", "time",
            "time after which |w| stays below 0.5 deg/s to the end of the window (inf if it "
-           "never settles)", _settle_time(0.5 * np.pi / 180.0)),
+           "never settles)", _settle_time(0.5 * np.pi / 180.0), settle_from="epoch"),
     Metric("max_abs_target_error", "angle",
            "largest per-axis error to the commanded target: 3-2-1 angles of q_target^-1 q_true "
            "with the target's attitude built from the true geometry (true LVLH, Sun, line of "
@@ -143,7 +146,7 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
     Metric("target_settle_time", "time",
            "time from the window's start after which every per-axis error to the commanded "
            "target stays within 3 deg (ADC-4): a slew's completion time",
-           _target_settle_time(3.0 * np.pi / 180.0)),
+           _target_settle_time(3.0 * np.pi / 180.0), settle_from="window"),
     Metric("max_los_pointing_error", "angle",
            "largest true angle between the imager boresight (+z) and the true line of sight "
            "from the imager to the CubeSat", _max_column("los_pointing_error_rad")),
