@@ -66,23 +66,24 @@ def test_unit_difference_is_numpys():
 
 
 def test_interpolation_rows_are_the_per_reading_interpolation():
-    """`fine._between_rows` (a cycle's readings at once) against the per-reading arithmetic of
-    `FineAdcs._position_and_field` (up to commit 20aa428): `_between` and (1 − w) s0 + w s1, or
-    the start values themselves at w < 1e-9; bit for bit."""
+    """`fine._between_rows` (a cycle's readings at once, from the grid points they lie
+    between) against the per-reading arithmetic of `FineAdcs._position_and_field` (up to
+    commit 20aa428): `_between` and (1 − w) s0 + w s1, or the start values themselves at
+    w < 1e-9; bit for bit."""
     from bench.fsw.fine import _between, _between_rows
 
     rng = np.random.default_rng(4)
     w = np.array([0.0, 1e-12, 0.2, 0.4, 0.6, 0.8, 0.999])
-    r0, r1 = rng.normal(size=(2, 7, 3)) * 7e6
-    b0, b1 = rng.normal(size=(2, 7, 3)) * 3e-5
-    s0, s1 = 1.0 + 0.1 * rng.normal(size=(2, 7))
-    r, b, s = _between_rows(w, r0, r1, b0, b1, s0, s1)
+    i0, i1 = np.array([0, 1, 1, 1, 2, 2, 3]), np.array([0, 1, 2, 2, 3, 3, 4])
+    r_grid = rng.normal(size=(5, 3)) * 7e6
+    b_grid = rng.normal(size=(5, 3)) * 3e-5
+    s_grid = 1.0 + 0.1 * rng.normal(size=5)
+    r, b, s = _between_rows(w, i0, i1, r_grid, b_grid, s_grid)
     for i, wi in enumerate(w):
-        if wi < 1e-9:
-            want = (r0[i], b0[i], s0[i])
-        else:
-            want = (*_between(wi, r0[i], r1[i], b0[i], b1[i]),
-                    (1.0 - wi) * float(s0[i]) + wi * float(s1[i]))
+        r0, r1, b0, b1 = r_grid[i0[i]], r_grid[i1[i]], b_grid[i0[i]], b_grid[i1[i]]
+        s0, s1 = float(s_grid[i0[i]]), float(s_grid[i1[i]])
+        want = (r0, b0, s0) if wi < 1e-9 else \
+            (*_between(wi, r0, r1, b0, b1), (1.0 - wi) * s0 + wi * s1)
         assert np.array_equal(r[i], want[0]) and np.array_equal(b[i], want[1])
         assert s[i] == want[2]
 

@@ -317,17 +317,18 @@ class FineAdcs:
         and the field's direction turns ~1e-3 rad per second, so the gravity-gradient and
         dipole torques are unchanged to ~1e-10 N m, while the orbit and the field model are
         evaluated once a cycle instead of at every tracker reading. Third: the torque-bias
-        states' scale, `dynamic_pressure_ratio`. Arrays (n x 3, n x 3, n), interpolated in
-        one compiled call (`_between_rows`)."""
-        ends = []
-        for t in times:
-            k, w = self._cycle_of(t)
-            g0 = self._grid(k)
-            ends.append((w, g0, g0 if w < 1e-9 else self._grid(k + 1)))
-        return _between_rows(np.array([e[0] for e in ends]),
-                             np.array([e[1][0] for e in ends]), np.array([e[2][0] for e in ends]),
-                             np.array([e[1][1] for e in ends]), np.array([e[2][1] for e in ends]),
-                             np.array([e[1][2] for e in ends]), np.array([e[2][2] for e in ends]))
+        states' scale, `dynamic_pressure_ratio`. Arrays (n x 3, n x 3, n): the whole cycles
+        needed, in time order (`_grid`), then the rows from them in one compiled call
+        (`_between_rows`)."""
+        cycles = [self._cycle_of(t) for t in times]
+        ks = sorted({k for k, _ in cycles}.union(k + 1 for k, w in cycles if w >= 1e-9))
+        grid = [self._grid(k) for k in ks]
+        row = {k: i for i, k in enumerate(ks)}
+        return _between_rows(np.array([w for _, w in cycles]),
+                             np.array([row[k] for k, _ in cycles]),
+                             np.array([row[k + 1] if w >= 1e-9 else row[k] for k, w in cycles]),
+                             np.array([g[0] for g in grid]), np.array([g[1] for g in grid]),
+                             np.array([g[2] for g in grid]))
 
     def _cycle_of(self, t: float) -> tuple[int, float]:
         """The whole cycle k at or just before t (within 1e-9 of a cycle counts as on it) and
@@ -539,15 +540,19 @@ def _unit_difference(a, b):
 
 
 @njit(cache=True)
-def _between_rows(w, r0, r1, b0, b1, s0, s1):
-    """`_between` and the scale's ``(1 − w) s0 + w s1`` for each row, the row's start values
-    themselves where w < 1e-9 (`FineAdcs._positions_and_fields`)."""
+def _between_rows(w, i0, i1, r_grid, b_grid, s_grid):
+    """`_between` and the scale's ``(1 − w) s0 + w s1`` for each row, between the grid
+    points i0 and i1 (rows of r_grid, b_grid, s_grid), the start point's values themselves
+    where w < 1e-9 (`FineAdcs._positions_and_fields`)."""
     n = w.shape[0]
-    r, b, s = r0.copy(), b0.copy(), s0.copy()
+    r, b, s = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
     for i in range(n):
+        j, k = i0[i], i1[i]
         if w[i] >= 1e-9:
-            r[i], b[i] = _between(w[i], r0[i], r1[i], b0[i], b1[i])
-            s[i] = (1.0 - w[i]) * s0[i] + w[i] * s1[i]
+            r[i], b[i] = _between(w[i], r_grid[j], r_grid[k], b_grid[j], b_grid[k])
+            s[i] = (1.0 - w[i]) * s_grid[j] + w[i] * s_grid[k]
+        else:
+            r[i], b[i], s[i] = r_grid[j], b_grid[j], s_grid[j]
     return r, b, s
 
 
