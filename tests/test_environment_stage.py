@@ -8,6 +8,7 @@ interpolation; m x B for the rods (Wertz §19.1)."""
 import math
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
@@ -118,3 +119,13 @@ def test_a_scenario_flies_in_the_dipole_field_model():
     b = np.linalg.norm(np.asarray(result.history.columns["b_eci_T"]), axis=1)
     b0, ratio = 29.4e-6, (6371.2e3 / 6878.0e3) ** 3  # IGRF-14 g10 ~ -29.4 µT at 2025
     assert np.all((0.95 * b0 * ratio < b) & (b < 2.05 * b0 * ratio))
+
+
+def test_disturbances_below_the_surface_are_refused():
+    """The stage's one compiled call keeps `disturbance_torques`' errors: a position 1000 km
+    from the centre (below the ellipsoid: a negative height for the density) is refused
+    with the height named, not flown with made-up torques."""
+    stage = EnvironmentStage(Environment(), EPOCH, 1.0)
+    r, v = np.array([1.0e6, 0.0, 0.0]), np.array([0.0, 7.6e3, 0.0])
+    with pytest.raises(ValueError, match="altitude must be finite and >= 0 m, got -5"):
+        stage.update(0.0, r, v, [1, 0, 0, 0])

@@ -395,15 +395,21 @@ def disturbance_torques(
     if [x.shape for x in vectors] != _SHAPES:
         raise ValueError("disturbance_torques needs 3-vectors r, v, r_sun, b, pole and a "
                          f"quaternion q, got shapes {[x.shape for x in vectors]}")
-    aero, srp, dip, rho, nu, status = _torques(*_config_args(config), *vectors, float(h_m),
+    aero, srp, dip, rho, nu, status = _torques(*config_args(config), *vectors, float(h_m),
                                                2.0)
+    raise_for_status(status, config, vectors, h_m)
+    return DisturbanceTorques(aero, srp, dip, rho, nu)
+
+
+def raise_for_status(status: int, config: DisturbanceConfig, vectors: list, h_m: float
+                     ) -> None:
+    """The error `_torques`'s status stands for, if any (vectors: r, v, q, r_sun, b, pole)."""
     if status == _NOT_FINITE:
         raise ValueError(f"disturbance_torques needs finite inputs, got {vectors}, h {h_m}")
     if status == _BAD_ALTITUDE:
         raise ValueError(f"altitude must be finite and >= 0 m, got {h_m!r}")
     if status == _INSIDE_EARTH:
-        sunlit_fraction(r_eci_m, r_sun_eci_m, config.eclipse)  # raises, saying where
-    return DisturbanceTorques(aero, srp, dip, rho, nu)
+        sunlit_fraction(vectors[0], vectors[3], config.eclipse)  # raises, saying where
 
 
 _SHAPES = [(3,), (3,), (4,), (3,), (3,), (3,)]
@@ -411,7 +417,7 @@ _NOT_FINITE, _BAD_ALTITUDE, _INSIDE_EARTH = 1, 2, 3  # `_torques`'s status
 _ARGS: dict[int, tuple] = {}
 
 
-def _config_args(config: DisturbanceConfig) -> tuple:
+def config_args(config: DisturbanceConfig) -> tuple:
     """The config's arguments of `_torques`, kept per config object."""
     hit = _ARGS.get(id(config))
     if hit is None or hit[0] is not config:

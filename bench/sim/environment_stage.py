@@ -26,8 +26,10 @@ from bench.environment.atmosphere import ExponentialAtmosphereConfig
 from bench.environment.disturbances import (
     DisturbanceConfig,
     DisturbanceTorques,
+    _torques,
     box_facets,
-    disturbance_torques,
+    config_args,
+    raise_for_status,
 )
 from bench.environment.eclipse import EclipseConfig, ShadowModel, sunlit_fraction
 from bench.environment.sun import sun_eci_m
@@ -99,19 +101,24 @@ class EnvironmentStage:
                 sun_eci_m(epoch)
         sun = self._sun_slow
         T = self.period_s
-        r = np.asarray(r_eci_m, dtype=float)
-        R, b, b_next, r_ecef = _rotation_and_field(
-            t_s - self._slow_t_s, self._R_slow, r, np.asarray(v_eci_mps, dtype=float), T,
-            *self._field_args, 3.0)
+        r, v = np.asarray(r_eci_m, dtype=float), np.asarray(v_eci_mps, dtype=float)
+        q = np.asarray(q_eci_body, dtype=float)
         dist = None
         if self.any_disturbance:
-            b_body, h, ok = _body_field_and_height(np.asarray(q_eci_body, float), b, r_ecef)
-            if not ok:
-                _, _, h = ecef_to_geodetic(r_ecef)  # raises, as ERFA does
-            dist = disturbance_torques(self.disturbance, r, v_eci_mps, q_eci_body, sun, b_body,
-                                       h, self.pole_eci)
-        sunlit = dist.sunlit_fraction if dist is not None else sunlit_fraction(
-            r, sun, self.disturbance.eclipse)
+            R, b, b_next, aero, srp, dip, rho, sunlit, h, status = _instant(
+                t_s - self._slow_t_s, self._R_slow, r, v, T, self._field_args, 3.0, q,
+                config_args(self.disturbance), sun, self.pole_eci, 2.0)
+            if status == _NO_HEIGHT:
+                ecef_to_geodetic(R @ r)  # raises, as ERFA does
+            if status:
+                b_body = compiled.q_rotate(compiled.q_conj(q), b)
+                raise_for_status(status, self.disturbance, [r, v, q, sun, b_body, self.pole_eci],
+                                 h)
+            dist = DisturbanceTorques(aero, srp, dip, rho, sunlit)
+        else:
+            R, b, b_next, _ = _rotation_and_field(t_s - self._slow_t_s, self._R_slow, r, v, T,
+                                                  *self._field_args, 3.0)
+            sunlit = sunlit_fraction(r, sun, self.disturbance.eclipse)
         self.sample = EnvironmentSample(t_s, R, b, b_next, sun, sunlit, dist, T)
         return self.sample
 
@@ -120,6 +127,27 @@ class EnvironmentStage:
 
     def b_eci_at(self, t_s: float) -> np.ndarray:
         return self.sample.b_eci_at(t_s)
+
+
+_NO_HEIGHT = -1  # `_instant`'s status when ERFA's gc2gd refused the position
+
+
+@njit(cache=True)
+def _instant(dt_slow_s, R_slow, r, v, period_s, field_args, three, q_eci_body,
+             disturbance_args, sun_eci_m, pole_eci, two):
+    """`EnvironmentStage.update` with disturbances in one compiled call: `_rotation_and_field`,
+    `_body_field_and_height`, then the torques (`disturbances._torques`, its status: 0, one
+    of its errors, or `_NO_HEIGHT`). Returns (R, b, b_next, aero, srp, dipole torques, ρ,
+    sunlit fraction, height, status)."""
+    R, b, b_next, r_ecef = _rotation_and_field(dt_slow_s, R_slow, r, v, period_s, *field_args,
+                                               three)
+    b_body, h, ok = _body_field_and_height(q_eci_body, b, r_ecef)
+    zero = np.zeros(3)
+    if not ok:
+        return R, b, b_next, zero, zero, zero, 0.0, 0.0, h, _NO_HEIGHT
+    aero, srp, dip, rho, nu, status = _torques(*disturbance_args, r, v, q_eci_body, sun_eci_m,
+                                               b_body, pole_eci, h, two)
+    return R, b, b_next, aero, srp, dip, rho, nu, h, status
 
 
 @njit(cache=True)
