@@ -265,3 +265,34 @@ def test_tai_is_kept_on_the_instance_without_changing_equality():
     t1, t2 = erfa.utctai(a.jd1_utc, a.jd2_utc)
     assert a.tai() == (float(t1), float(t2)) and a.tai() is a.tai()
     assert a == b and hash(a) == hash(b) and repr(a) == repr(b)
+
+
+def test_after_the_leap_second_table_one_note_and_erfas_values(monkeypatch, caplog):
+    """From 2029 ERFA calls pyerfa 2.0.1's leap-second table "dubious" (status +1) and warns
+    at every call site; the bench takes ERFA's own values and notes it once: no
+    ErfaWarning, the wrapper's numbers (TAI - UTC = 37 s, the table's last step of
+    2017-01-01, IERS Bulletin C), and one log line. Before 1960 the warning stays
+    (`test_erfa_call_is_the_wrapper`)."""
+    import logging
+    import warnings
+
+    import bench.astro.time as time_module
+
+    monkeypatch.setattr(time_module, "_noted_horizon", False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", erfa.ErfaWarning)
+        want_utc = erfa.dtf2d("UTC", 2029, 6, 1, 0, 0, 0.0)
+        want_tai = erfa.utctai(*want_utc)
+        want_ut1 = erfa.utcut1(*want_utc, 0.2)
+    with warnings.catch_warnings(record=True) as seen, \
+            caplog.at_level(logging.WARNING, logger="bench.astro.time"):
+        warnings.simplefilter("always")
+        e = Epoch.from_iso("2029-06-01T00:00:00Z", dut1_s=0.2)
+        later = e.plus_seconds(3600.5)
+        got = ((e.jd1_utc, e.jd2_utc), e.tai(), e.ut1(), later.iso())
+    assert not [w for w in seen if issubclass(w.category, erfa.ErfaWarning)]
+    assert got[:3] == (want_utc, want_tai, want_ut1)
+    assert got[3] == "2029-06-01T01:00:00.500Z"  # no leap second in the hour, by the table
+    assert (e.tai()[0] - e.jd1_utc + e.tai()[1] - e.jd2_utc) * DAY_S == pytest.approx(37.0)
+    notes = [r for r in caplog.records if "leap-second table" in r.getMessage()]
+    assert len(notes) == 1 and "2029-06-01" in notes[0].getMessage()

@@ -14,24 +14,70 @@ Time scales (SOFA "Time Scale and Calendar Tools", 2021; Vallado 4th ed. section
   default, i.e. UT1 ≈ UTC within 0.9 s (an Earth-rotation error of up to 14 arcsec).
 """
 
+import contextlib
 import datetime as _dt
+import logging
 import math
 import re
+import warnings
 from dataclasses import dataclass
 
 import erfa
 
 from bench.astro.constants import SECONDS_PER_DAY
 
+log = logging.getLogger(__name__)
+
+J2000_JD = 2451545.0
+# the routines whose status +1 is ERFA's "dubious year", on a UTC date as (jd1, jd2, ...)
+_DUBIOUS_ON_UTC = frozenset({"utctai", "utcut1"})
+_DUBIOUS_ON_TAI = frozenset({"taiutc"})
+_noted_horizon = False
+
+
+def past_leap_second_table(jd: float) -> bool:
+    """Whether ERFA's "dubious year" at this (UTC or TAI) Julian date is the one after its
+    leap-second table: ERFA flags dates more than five years past the table's release
+    (from 2029 with pyerfa 2.0.1), and before 1960, where UTC had no leap seconds. After
+    the table, ΔAT is its last value (37 s since 2017-01-01): noted once a process
+    through the log, not as one ERFA warning per call site."""
+    global _noted_horizon
+    if jd <= J2000_JD:
+        return False
+    if not _noted_horizon:
+        _noted_horizon = True
+        iy, im, iday, fd, _ = erfa.ufunc.jd2cal(jd, 0.0)
+        log.warning("UTC %04d-%02d-%02d is after ERFA's leap-second table (its \"dubious "
+                    "year\"): TAI - UTC taken as the table's last value, %.0f s (a newer "
+                    "pyerfa carries a newer table)", iy, im, iday,
+                    erfa.ufunc.dat(iy, im, iday, fd)[0])
+    return True
+
 
 def erfa_call(name: str, *args):
     """``erfa.<name>(*args)`` through its ufunc: the same C routine without the wrapper's
     broadcasting and status checks (~4 us a call; the loop converts times every cycle). A
-    non-zero status goes through the wrapper, which raises or warns as it always did."""
+    non-zero status goes through the wrapper, which raises or warns as it always did, but
+    for a dubious year after the leap-second table (`past_leap_second_table`)."""
     *out, status = getattr(erfa.ufunc, name)(*args)
     if status:
+        if status == 1 and (name in _DUBIOUS_ON_UTC or name in _DUBIOUS_ON_TAI) and \
+                past_leap_second_table(args[0] + args[1]):
+            return out
         return getattr(erfa, name)(*args)
     return out
+
+
+@contextlib.contextmanager
+def _quiet_after_table(jd: float):
+    """ERFA's dubious-year warning silenced (and noted once) for a date after its
+    leap-second table: the wrapper calls of parsing and formatting."""
+    if not past_leap_second_table(jd):
+        yield
+        return
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*dubious year", category=erfa.ErfaWarning)
+        yield
 
 
 _ISO_RE = re.compile(
@@ -61,7 +107,9 @@ def _dtf2d_utc(year: int, month: int, day: int, hour: int, minute: int, second: 
             leap_s = erfa.dat(*erfa.jd2cal(d0, 1.0)[:3], 0.0) - erfa.dat(year, month, day, 0.0)
             if not (hour == 23 and minute == 59 and second < 60.0 + leap_s):
                 raise ValueError(f"second >= 60 outside a leap second in UTC {where}")
-        d1, d2 = erfa.dtf2d("UTC", year, month, day, hour, minute, second)
+        d0a, d0b, bad_date = erfa.ufunc.cal2jd(year, month, day)  # dtf2d says why if bad
+        with _quiet_after_table(0.0 if bad_date else d0a + d0b):
+            d1, d2 = erfa.dtf2d("UTC", year, month, day, hour, minute, second)
     except erfa.ErfaError as exc:
         raise ValueError(f"invalid UTC date {where}: {exc}") from None
     return float(d1), float(d2)
@@ -186,7 +234,8 @@ class Epoch:
 
     # ---- output -------------------------------------------------------------------
     def _fields(self, decimals: int):
-        iy, im, iday, hmsf = erfa.d2dtf("UTC", decimals, self.jd1_utc, self.jd2_utc)
+        with _quiet_after_table(self.jd_utc):
+            iy, im, iday, hmsf = erfa.d2dtf("UTC", decimals, self.jd1_utc, self.jd2_utc)
         hms = tuple(int(hmsf[k]) for k in ("h", "m", "s", "f"))
         return (int(iy), int(im), int(iday), *hms)
 
