@@ -29,9 +29,8 @@ from bench.astro.constants import SECONDS_PER_DAY
 log = logging.getLogger(__name__)
 
 J2000_JD = 2451545.0
-# the routines whose status +1 is ERFA's "dubious year", on a UTC date as (jd1, jd2, ...)
-_DUBIOUS_ON_UTC = frozenset({"utctai", "utcut1"})
-_DUBIOUS_ON_TAI = frozenset({"taiutc"})
+# the routines whose status +1 is ERFA's "dubious year", their date (UTC or TAI) first
+_DUBIOUS_YEAR = frozenset({"utctai", "utcut1", "taiutc"})
 _noted_horizon = False
 
 
@@ -61,8 +60,7 @@ def erfa_call(name: str, *args):
     for a dubious year after the leap-second table (`past_leap_second_table`)."""
     *out, status = getattr(erfa.ufunc, name)(*args)
     if status:
-        if status == 1 and (name in _DUBIOUS_ON_UTC or name in _DUBIOUS_ON_TAI) and \
-                past_leap_second_table(args[0] + args[1]):
+        if status == 1 and name in _DUBIOUS_YEAR and past_leap_second_table(args[0] + args[1]):
             return out
         return getattr(erfa, name)(*args)
     return out
