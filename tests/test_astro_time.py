@@ -287,6 +287,8 @@ def test_after_the_leap_second_table_one_note_and_erfas_values(monkeypatch, capl
     with warnings.catch_warnings(record=True) as seen, \
             caplog.at_level(logging.WARNING, logger="bench.astro.time"):
         warnings.simplefilter("always")
+        inside = Epoch.from_iso("2026-03-20T12:00:00Z")  # inside the table: nothing to note
+        assert inside.plus_seconds(60.0).iso() == "2026-03-20T12:01:00.000Z" and not caplog.records
         e = Epoch.from_iso("2029-06-01T00:00:00Z", dut1_s=0.2)
         later = e.plus_seconds(3600.5)
         got = ((e.jd1_utc, e.jd2_utc), e.tai(), e.ut1(), later.iso())

@@ -35,22 +35,25 @@ _noted_horizon = False
 
 
 def past_leap_second_table(jd: float) -> bool:
-    """Whether ERFA's "dubious year" at this (UTC or TAI) Julian date is the one after its
-    leap-second table: ERFA flags dates more than five years past the table's release
-    (from 2029 with pyerfa 2.0.1), and before 1960, where UTC had no leap seconds. After
-    the table, ΔAT is its last value (37 s since 2017-01-01): noted once a process
-    through the log, not as one ERFA warning per call site."""
-    global _noted_horizon
+    """Whether ERFA's "dubious year" (a status +1 it gave) at this UTC or TAI Julian date is
+    the one after its leap-second table: ERFA flags dates more than five years past the
+    table's release (from 2029 with pyerfa 2.0.1), and before 1960, where UTC had no leap
+    seconds. After the table, ΔAT is its last value (37 s since 2017-01-01): noted once a
+    process through the log (`_note_after_table`), not as one ERFA warning per call site."""
     if jd <= J2000_JD:
         return False
+    _note_after_table(*erfa.ufunc.jd2cal(jd, 0.0)[:3])
+    return True
+
+
+def _note_after_table(year: int, month: int, day: int) -> None:
+    global _noted_horizon
     if not _noted_horizon:
         _noted_horizon = True
-        iy, im, iday, fd, _ = erfa.ufunc.jd2cal(jd, 0.0)
         log.warning("UTC %04d-%02d-%02d is after ERFA's leap-second table (its \"dubious "
                     "year\"): TAI - UTC taken as the table's last value, %.0f s (a newer "
-                    "pyerfa carries a newer table)", iy, im, iday,
-                    erfa.ufunc.dat(iy, im, iday, fd)[0])
-    return True
+                    "pyerfa carries a newer table)", year, month, day,
+                    erfa.ufunc.dat(year, month, day, 0.0)[0])
 
 
 def erfa_call(name: str, *args):
@@ -67,12 +70,15 @@ def erfa_call(name: str, *args):
 
 
 @contextlib.contextmanager
-def _quiet_after_table(jd: float):
-    """ERFA's dubious-year warning silenced (and noted once) for a date after its
-    leap-second table: the wrapper calls of parsing and formatting."""
-    if not past_leap_second_table(jd):
+def _quiet_after_table(year: int, month: int, day: int):
+    """ERFA's dubious-year warning silenced (and noted once) on a UTC date it flags after
+    its leap-second table (``erfa.dat``'s status +1 from 2000 on): the wrapper calls of
+    parsing and formatting."""
+    _, status = erfa.ufunc.dat(year, month, day, 0.0)
+    if status != 1 or year < 2000:
         yield
         return
+    _note_after_table(year, month, day)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*dubious year", category=erfa.ErfaWarning)
         yield
@@ -105,8 +111,7 @@ def _dtf2d_utc(year: int, month: int, day: int, hour: int, minute: int, second: 
             leap_s = erfa.dat(*erfa.jd2cal(d0, 1.0)[:3], 0.0) - erfa.dat(year, month, day, 0.0)
             if not (hour == 23 and minute == 59 and second < 60.0 + leap_s):
                 raise ValueError(f"second >= 60 outside a leap second in UTC {where}")
-        d0a, d0b, bad_date = erfa.ufunc.cal2jd(year, month, day)  # dtf2d says why if bad
-        with _quiet_after_table(0.0 if bad_date else d0a + d0b):
+        with _quiet_after_table(year, month, day):
             d1, d2 = erfa.dtf2d("UTC", year, month, day, hour, minute, second)
     except erfa.ErfaError as exc:
         raise ValueError(f"invalid UTC date {where}: {exc}") from None
@@ -232,7 +237,7 @@ class Epoch:
 
     # ---- output -------------------------------------------------------------------
     def _fields(self, decimals: int):
-        with _quiet_after_table(self.jd_utc):
+        with _quiet_after_table(*erfa.ufunc.jd2cal(self.jd1_utc, self.jd2_utc)[:3]):
             iy, im, iday, hmsf = erfa.d2dtf("UTC", decimals, self.jd1_utc, self.jd2_utc)
         hms = tuple(int(hmsf[k]) for k in ("h", "m", "s", "f"))
         return (int(iy), int(im), int(iday), *hms)
