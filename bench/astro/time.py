@@ -105,13 +105,14 @@ def _dtf2d_utc(year: int, month: int, day: int, hour: int, minute: int, second: 
     if not (0 <= hour <= 23 and 0 <= minute <= 59 and 0.0 <= second < 61.0):
         raise ValueError(f"invalid UTC time of day {where}")
     try:
-        if second >= 60.0:
-            # Only inside a positive leap second: 23:59:60.x on a day that is 86401 s long.
-            d0, _ = erfa.dtf2d("UTC", year, month, day, 0, 0, 0.0)
-            leap_s = erfa.dat(*erfa.jd2cal(d0, 1.0)[:3], 0.0) - erfa.dat(year, month, day, 0.0)
-            if not (hour == 23 and minute == 59 and second < 60.0 + leap_s):
-                raise ValueError(f"second >= 60 outside a leap second in UTC {where}")
         with _quiet_after_table(year, month, day):
+            if second >= 60.0:
+                # Only inside a positive leap second: 23:59:60.x on a day 86401 s long.
+                d0, _ = erfa.dtf2d("UTC", year, month, day, 0, 0, 0.0)
+                leap_s = erfa.dat(*erfa.jd2cal(d0, 1.0)[:3], 0.0) - \
+                    erfa.dat(year, month, day, 0.0)
+                if not (hour == 23 and minute == 59 and second < 60.0 + leap_s):
+                    raise ValueError(f"second >= 60 outside a leap second in UTC {where}")
             d1, d2 = erfa.dtf2d("UTC", year, month, day, hour, minute, second)
     except erfa.ErfaError as exc:
         raise ValueError(f"invalid UTC date {where}: {exc}") from None
