@@ -602,3 +602,22 @@ def test_file_of_a_killed_process_reads_up_to_the_last_chunk(tmp_path: Path, sam
     cut = read_mcap(tmp_path / "cut.mcap")
     assert not cut.complete
     assert 0 < len(cut["/truth/state"]["t_unix_ns"]) <= n
+
+
+def test_flush_puts_every_message_written_on_disk(tmp_path: Path, samples) -> None:
+    """`McapLog.flush` ends the open chunk and pushes it and the queue to the OS: a copy of
+    the file taken just after holds every message written so far (read as an incomplete
+    log, without the summary), and the log goes on to a complete file."""
+    path, copy = tmp_path / "live.mcap", tmp_path / "copy.mcap"
+    with McapLog(path, CHANNELS, METADATA, {"prox1.xml": MJCF}) as log:
+        for t, values in samples[:30]:
+            for topic, v in values.items():
+                log.write(topic, t, v)
+        log.flush()
+        shutil.copy(path, copy)
+        for t, values in samples[30:40]:
+            for topic, v in values.items():
+                log.write(topic, t, v)
+    flushed = read_mcap(copy)
+    assert not flushed.complete and len(flushed["/truth/state"]["t_unix_ns"]) == 30
+    assert read_mcap(path).complete and len(read_mcap(path)["/truth/state"]["t_unix_ns"]) == 40

@@ -79,6 +79,9 @@ class _Sink:
     def tell(self) -> int:
         return self._file.tell()
 
+    def flush(self) -> None:  # the MCAP writer's `flush` ends with its stream's
+        self._file.flush()
+
 
 class McapLog:
     """Write one run's telemetry to an MCAP file, incrementally.
