@@ -235,6 +235,35 @@ def test_fill_equals_setting_each_field() -> None:
             assert got.SerializeToString() == ref.SerializeToString(), ch.topic
 
 
+def test_generated_conversion_is_the_plans() -> None:
+    """`fields` converts through one generated function per class (`schema._converter`);
+    on every channel the bench declares, with arrays, lists, numpy scalars, ints for
+    doubles, NaN and -0.0, its keyword arguments equal the field-by-field plan's (the same
+    keys in the same order, the same Python types and values)."""
+    from bench.telemetry.channels import CHANNELS as BENCH_CHANNELS
+
+    rng = np.random.default_rng(11)
+    classes = build_messages(BENCH_CHANNELS)
+    for ch in BENCH_CHANNELS:
+        cls = classes[ch.topic]
+        plan, _ = schema._plan(cls)
+        for trial in range(12):
+            values = {}
+            for f in ch.fields:
+                if f.kind in (Kind.VEC3, Kind.QUAT):
+                    a = rng.normal(size=3 if f.kind is Kind.VEC3 else 4)
+                    a[0] = (np.nan, -0.0, a[0])[trial % 3]
+                    values[f.name] = (a, a.tolist())[trial % 2]
+                else:
+                    values[f.name] = {Kind.DOUBLE: (np.float64(rng.normal()), 3)[trial % 2],
+                                      Kind.INT: np.int64(trial), Kind.BOOL: np.bool_(trial % 2),
+                                      Kind.STRING: f"s{trial}"}[f.kind]
+            want = {name: convert(values[name], name) for name, convert in plan}
+            got = schema.fields(cls, values)
+            assert list(got) == list(want) and repr(got) == repr(want), ch.topic
+            assert [type(v) for v in got.values()] == [type(v) for v in want.values()]
+
+
 def test_fill_rejects_missing_unknown_and_misshaped_fields() -> None:
     cls = build_messages(CHANNELS)["/fsw/command"]
     with pytest.raises(KeyError, match="missing fields"):

@@ -210,19 +210,48 @@ def _plan(msg_class: type) -> tuple[tuple[tuple[str, Callable[[Any, str], Any]],
                                     frozenset[str]]:
     """(field name, converter to the constructor's value) for every field after the
     timestamp, read once per class."""
-    plan = []
-    for fd in msg_class.DESCRIPTOR.fields[1:]:
-        if fd.message_type is None:
-            kind = {
-                fd.TYPE_DOUBLE: Kind.DOUBLE,
-                fd.TYPE_INT64: Kind.INT,
-                fd.TYPE_BOOL: Kind.BOOL,
-                fd.TYPE_STRING: Kind.STRING,
-            }[fd.type]
+    plan = tuple((fd.name, _CONVERTERS[_kind_of(fd)]) for fd in msg_class.DESCRIPTOR.fields[1:])
+    return plan, frozenset(name for name, _ in plan)
+
+
+_GENERATED_SCALARS = {Kind.DOUBLE: "float", Kind.INT: "int", Kind.BOOL: "bool", Kind.STRING: "str"}
+
+
+@functools.lru_cache(maxsize=256)
+def _converter(msg_class: type) -> tuple[Callable[[Mapping[str, Any]], dict | None], int]:
+    """(`fields`' conversion for this class as one generated function, its field count):
+    the plan's converters written out in line (the same operations: ``tolist`` and
+    ``float`` per component, ``float``/``int``/``bool``/``str``), a third of the plan's
+    cost a message (~8 µs in the loop against 11–18, docs/performance.md). It returns None
+    where a value does not convert, for the plan to raise the error. Field names are
+    identifiers (`_validate`), so the source is made of them and the kinds alone (the way
+    `dataclasses` and `collections.namedtuple` build their methods)."""
+    lines, items = ["def convert(values):", "    try:"], []
+    for i, fd in enumerate(msg_class.DESCRIPTOR.fields[1:]):
+        name, kind = fd.name, _kind_of(fd)
+        lines.append(f"        v{i} = values[{name!r}]")
+        if kind in (Kind.VEC3, Kind.QUAT):
+            comps = "xyz" if kind is Kind.VEC3 else "wxyz"  # QUAT: [w, x, y, z] in, x y z w out
+            lines.append(f"        {', '.join(f'{c}{i}' for c in comps)}, = "
+                         f"v{i}.tolist() if hasattr(v{i}, 'tolist') else v{i}")
+            items.append(f"{name!r}: {{{', '.join(f'{c!r}: float({c}{i})' for c in 'xyz')}"
+                         + (f", 'w': float(w{i})}}" if kind is Kind.QUAT else "}"))
         else:
-            kind = {_MSG_VEC3: Kind.VEC3, _MSG_QUAT: Kind.QUAT}[fd.message_type.full_name]
-        plan.append((fd.name, _CONVERTERS[kind]))
-    return tuple(plan), frozenset(name for name, _ in plan)
+            items.append(f"{name!r}: {_GENERATED_SCALARS[kind]}(v{i})")
+    lines += ["        return {" + ", ".join(items) + "}",
+              "    except (KeyError, TypeError, ValueError):",
+              "        return None"]
+    namespace: dict[str, Any] = {}
+    exec("\n".join(lines), namespace)  # noqa: S102 - source built from validated names
+    return namespace["convert"], len(items)
+
+
+def _kind_of(fd: Any) -> Kind:
+    """A field descriptor's `Kind`."""
+    if fd.message_type is None:
+        return {fd.TYPE_DOUBLE: Kind.DOUBLE, fd.TYPE_INT64: Kind.INT, fd.TYPE_BOOL: Kind.BOOL,
+                fd.TYPE_STRING: Kind.STRING}[fd.type]
+    return {_MSG_VEC3: Kind.VEC3, _MSG_QUAT: Kind.QUAT}[fd.message_type.full_name]
 
 
 def _vec3_fields(v: Any, name: str) -> dict[str, float]:
@@ -289,7 +318,13 @@ def fill(msg_class: type, t_unix_ns: int, values: Mapping[str, Any]) -> Any:
 def fields(msg_class: type, values: Mapping[str, Any]) -> dict[str, Any]:
     """`fill`'s checks and conversions: the constructor's keyword arguments (Python numbers,
     strings and dicts of them, so later changes to the arrays in ``values`` do not reach
-    them)."""
+    them). Through the class's generated converter (`_converter`), and where that fails
+    through the field-by-field plan, which says what is wrong."""
+    convert, n_fields = _converter(msg_class)
+    if len(values) == n_fields:
+        kwargs = convert(values)
+        if kwargs is not None:
+            return kwargs
     plan, names = _plan(msg_class)
     if len(values) != len(names) or not names.issuperset(values):
         missing = sorted(names.difference(values))
