@@ -118,7 +118,10 @@ def _cmd_run(args) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(format_verdict_table([result]))
-    print(f"{result.scenario}: {result.status.upper()} in {result.wall_s:.1f} s wall "
+    unevaluated = sum(c.status == "not evaluated" for c in result.checks)
+    caveat = f" ({unevaluated} of {len(result.checks)} checks not evaluated)" \
+        if unevaluated else ""
+    print(f"{result.scenario}: {result.status.upper()}{caveat} in {result.wall_s:.1f} s wall "
           f"({result.speedup:,.0f}x real time); outputs in {result.out_dir}/")
     return result.exit_code
 

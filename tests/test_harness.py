@@ -111,6 +111,17 @@ def test_failed_requirement_exits_1(tmp_path: Path):
     assert summary["status"] == "failed"
 
 
+def test_a_run_too_short_for_its_checks_says_so(tmp_path: Path, capsys):
+    """A 10 min detumble cannot verify ADC-2 (its window starts at 3 h, its settle time's
+    threshold is 3 h): exit 0, as nothing failed, but the last line says how many checks
+    were not evaluated rather than a bare PASSED."""
+    detumble = GG.parent / "coarse_detumble_v1.toml"
+    assert main(["run", str(detumble), "--out", str(tmp_path / "o"), "--duration", "600",
+                 "--quiet"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "PASSED (2 of 2 checks not evaluated)" in last, last
+
+
 def test_interrupted_run_is_aborted_with_a_readable_log(tmp_path: Path):
     s = load_scenario(GG, duration_s=600)
 
