@@ -221,8 +221,8 @@ _GENERATED_SCALARS = {Kind.DOUBLE: "float", Kind.INT: "int", Kind.BOOL: "bool", 
 def _converter(msg_class: type) -> tuple[Callable[[Mapping[str, Any]], dict | None], int]:
     """(`fields`' conversion for this class as one generated function, its field count):
     the plan's converters written out in line (the same operations: ``tolist`` and
-    ``float`` per component, ``float``/``int``/``bool``/``str``), a third of the plan's
-    cost a message (~8 µs in the loop against 11–18, docs/performance.md). It returns None
+    ``float`` per component, ``float``/``int``/``bool``/``str``) at about half the plan's
+    cost in the loop (7–8 µs a message against 11–18, docs/performance.md). It returns None
     where a value does not convert, for the plan to raise the error. Field names are
     identifiers (`_validate`), so the source is made of them and the kinds alone (the way
     `dataclasses` and `collections.namedtuple` build their methods)."""
