@@ -42,7 +42,8 @@ def past_leap_second_table(jd: float) -> bool:
     process through the log (`_note_after_table`), not as one ERFA warning per call site."""
     if jd <= J2000_JD:
         return False
-    _note_after_table(*erfa.ufunc.jd2cal(jd, 0.0)[:3])
+    if not _noted_horizon:  # the date worked out only for the note: this is per call
+        _note_after_table(*erfa.ufunc.jd2cal(jd, 0.0)[:3])
     return True
 
 
