@@ -29,6 +29,7 @@ test: $(STAMP)
 clean:
 	rm -rf $(VENV) logs/*/
 
-# numba's cache notices only a kernel's own file: clear it after editing a compiled helper
+# the kernels' machine code (bench/jit.py keys it on the sources; this only frees the space)
 clean-cache:
+	rm -rf bench/__pycache__/numba
 	find bench -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete

@@ -53,7 +53,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
 from bench.astro.frames import R_ecef_eci, R_eci_lvlh, w_lvlh_eci_eci_radps
@@ -67,6 +66,7 @@ from bench.hardware.reaction_wheels import (
     law_parameters,
     motor_torque,
 )
+from bench.jit import njit
 from bench.scenario.loader import load_scenario
 from bench.scenario.schema import Scenario
 from bench.sim import gravity_kernel as gk

@@ -30,7 +30,7 @@ import pytest
 
 from bench.astro.frames import R_ecef_eci, R_ned_ecef, geodetic_to_ecef
 from bench.astro.time import Epoch
-from bench.geomag import OutsideValidity, load_field_model
+from bench.geomag import OutsideValidity, load_field_model, models
 from bench.geomag.cli import OUTPUT_COLUMNS, add_field_parser
 from bench.geomag.coefficients import load_igrf14, load_wmm
 from bench.geomag.dipole import MU0_NPA2, dipole_b_T
@@ -282,10 +282,20 @@ def test_validity_errors(wmm, igrf, caplog):
     for name, y in (("WMM2020", 2025.5), ("WMM2015", 2020.5), ("WMM2010", 2015.5)):
         with pytest.raises(OutsideValidity):
             load_field_model(name).check_epoch(y)
-    # Extrapolation only when asked for, and logged.
+    # Extrapolation only when asked for, and logged: once per process for a model and year
+    # (a Monte Carlo campaign's runs each build their onboard model)
+    models._EXTRAPOLATION_NOTED.clear()
     with caplog.at_level(logging.WARNING, logger="bench.geomag.models"):
         b = wmm.b_ecef_T(2030.5, r, allow_extrapolation=True)
+        load_field_model("WMM2025").at_year(2030.7, allow_extrapolation=True)
+        assert len(caplog.records) == 1
+        wmm.at_year(2031.2, allow_extrapolation=True)  # another year: noted again
+        load_field_model("WMM2020").at_year(2030.9, allow_extrapolation=True)  # another model
     assert np.all(np.isfinite(b)) and "extrapolating" in caplog.text and "2030.5" in caplog.text
+    assert [m for m in caplog.messages if "extrapolating" in m] == [
+        "WMM2025 is valid 2025-2030; epoch 2030.500000 is outside: extrapolating as asked",
+        "WMM2025 is valid 2025-2030; epoch 2031.200000 is outside: extrapolating as asked",
+        "WMM2020 is valid 2020-2025; epoch 2030.900000 is outside: extrapolating as asked"]
 
 
 def test_unknown_model_name():

@@ -11,7 +11,8 @@ kernels' variant. Quaternions are scalar-first Hamilton.
 import math
 
 import numpy as np
-from numba import njit
+
+from bench.jit import njit
 
 _TINY = 1e-12  # as bench.astro.quaternion.q_normalize
 

@@ -14,7 +14,9 @@ import ctypes
 import erfa.ufunc
 import numpy as np
 from llvmlite import binding
-from numba import njit, types
+from numba import types
+
+from bench.jit import njit
 
 _ROUTINES = ("eraTaiutc", "eraUtcut1", "eraJd2cal", "eraCal2jd", "eraGc2gd")
 

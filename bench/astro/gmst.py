@@ -5,7 +5,6 @@ import math
 
 import erfa
 import numpy as np
-from numba import njit
 
 from bench.astro import erfa_kernels
 from bench.astro.constants import (
@@ -15,6 +14,7 @@ from bench.astro.constants import (
     W_EARTH_RADPS,
 )
 from bench.astro.time import Epoch, erfa_call
+from bench.jit import njit
 
 _TWO_PI = 2.0 * math.pi
 _RAD_PER_SECOND_OF_TIME = _TWO_PI / SECONDS_PER_DAY  # 1 s of time = 15 arcsec

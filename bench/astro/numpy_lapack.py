@@ -17,7 +17,9 @@ import os
 
 import numpy as np
 from llvmlite import binding
-from numba import njit, types
+from numba import types
+
+from bench.jit import njit
 
 _SYMBOL = "scipy_dgesv_64_"  # numpy >= 2's scipy-openblas64: ILP64, prefixed and suffixed
 

@@ -21,7 +21,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from bench.jit import njit
 
 # Vallado 4th ed. Table 8-4: base altitude h0 (km), nominal density ρ0 (kg/m^3), scale
 # height H (km). Data in the table's own units; converted to SI once, below.

@@ -43,7 +43,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS
@@ -62,6 +61,7 @@ from bench.environment.eclipse import (
     sunlit_fraction_of,
 )
 from bench.environment.sun import AU_M
+from bench.jit import njit
 
 # Solar radiation pressure at 1 AU, N/m^2 (Montenbruck & Gill 2000 §3.4.1: 4.56e-6;
 # SMAD: Fs/c = 1367 W/m^2 / 299 792 458 m/s = 4.560e-6).

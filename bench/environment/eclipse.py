@@ -34,10 +34,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro.constants import R_EARTH_M
 from bench.astro.vector import floats
+from bench.jit import njit
 
 # Solar radius, m (Vallado 4th ed., Appendix D / Algorithm 34: 696 000 km). The IAU 2015
 # nominal value 695 700 km shortens the LEO penumbra by 0.04 %.

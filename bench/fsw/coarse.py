@@ -39,7 +39,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import MU_EARTH_M3PS2
@@ -59,6 +58,7 @@ from bench.fsw.estimation.message import estimate_message
 from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
 from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator, propagate_state
 from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig
+from bench.jit import njit
 
 DEG = math.pi / 180.0
 _HOLD_GAIN_STEP_S = 10.0  # sample spacing of the periodic-LQR gain schedule

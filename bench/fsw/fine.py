@@ -51,7 +51,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled, erfa_kernels
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
@@ -71,6 +70,7 @@ from bench.fsw.interface import Commands, Estimate, FswContext, Measurements
 from bench.fsw.navigation.gps_nav import GpsNavConfig, GpsNavigator, _propagate_state
 from bench.fsw.navigation.relnav import RelativeNavigator, RelNavConfig
 from bench.fsw.onboard_field import OnboardField, OnboardFieldConfig, _turned_field
+from bench.jit import njit
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 DEG = math.pi / 180.0

@@ -10,13 +10,13 @@ noise must cover.
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import W_EARTH_ERA_RADPS, W_EARTH_RADPS
 from bench.astro.frames import R_ecef_eci, R_ecef_eci_gmst
 from bench.astro.time import Epoch
 from bench.geomag.models import field_ecef_T, load_field_model
+from bench.jit import njit
 
 
 @dataclass(frozen=True)

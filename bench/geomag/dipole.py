@@ -12,9 +12,9 @@ hemisphere, |m| ≈ 7.7e22 A m², axis ~9.2 deg from the rotation axis.
 import math
 
 import numpy as np
-from numba import njit
 
 from bench.geomag.sh_kernel import A_REF_M
+from bench.jit import njit
 
 # Vacuum permeability, N/A² (CODATA 2018). It cancels between m and B; kept for the formula.
 MU0_NPA2 = 1.25663706212e-6

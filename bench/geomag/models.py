@@ -12,7 +12,8 @@
 ``at_year(decimal_year)`` freezes the coefficients for one date and returns a ``FieldAtYear``
 whose ``b_ecef_T(r_ecef_m)`` is a single compiled call. A date outside the model's validity
 raises ``OutsideValidity`` unless the caller passes ``allow_extrapolation=True``, which logs a
-warning (module logger) for every such evaluation — extrapolate through ``at_year`` in loops.
+warning (module logger) once per process for each model and calendar year extrapolated to (a
+Monte Carlo campaign's runs, each building its onboard model, would repeat it every run).
 
 >>> wmm = load_field_model("WMM2025")
 >>> b = wmm.b_ned_geodetic_T(2025.0, 0.0, math.radians(120.0), 0.0)   # report table row 2
@@ -25,7 +26,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from bench.astro import frames
 from bench.astro.frames import R_ned_ecef, geodetic_to_ecef
@@ -33,8 +33,10 @@ from bench.astro.time import Epoch
 from bench.geomag import coefficients as cf
 from bench.geomag.dipole import dipole_b_T, dipole_moment_ecef_Am2
 from bench.geomag.sh_kernel import b_ecef_T_vec, unnormalise
+from bench.jit import njit
 
 log = logging.getLogger(__name__)
+_EXTRAPOLATION_NOTED: set[tuple[str, int]] = set()  # (model, year): logged in this process
 
 MODEL_NAMES = ("WMM2025", "WMM2020", "WMM2015", "WMM2015v2", "WMM2010", "IGRF14", "dipole")
 
@@ -115,7 +117,8 @@ class FieldModel:
     # ---- validity ------------------------------------------------------------------
     def check_epoch(self, decimal_year: float, allow_extrapolation: bool = False) -> float:
         """Return ``decimal_year`` if the model is valid then; otherwise raise
-        ``OutsideValidity`` — or, with ``allow_extrapolation``, log a warning and return it."""
+        ``OutsideValidity`` — or, with ``allow_extrapolation``, return it, with a warning the
+        first time in the process for this model and year."""
         lo, hi = self.valid_years
         y = float(decimal_year)
         if lo <= y <= hi:
@@ -125,7 +128,9 @@ class FieldModel:
         msg = f"{self.name} is valid {lo:g}-{hi:g}; epoch {y:.6f} is outside"
         if not allow_extrapolation:
             raise OutsideValidity(msg + " (pass allow_extrapolation=True to extrapolate)")
-        log.warning("%s: extrapolating as asked", msg)
+        if (self.name, math.floor(y)) not in _EXTRAPOLATION_NOTED:
+            _EXTRAPOLATION_NOTED.add((self.name, math.floor(y)))
+            log.warning("%s: extrapolating as asked", msg)
         return y
 
     def _piece(self, y: float) -> _Piece:

@@ -34,7 +34,8 @@ rotation X = X' cos(φ'-φ) - Z' sin(φ'-φ), Z = X' sin(φ'-φ) + Z' cos(φ'-φ
 import math
 
 import numpy as np
-from numba import njit
+
+from bench.jit import njit
 
 # Reference radius of WMM and IGRF, m (WMM2025 Technical Report Table 1; IGRF-14).
 A_REF_M = 6371200.0

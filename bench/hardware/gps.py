@@ -28,12 +28,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro.frames import w_ecef_eci_radps
 from bench.fsw.messages import GpsFix
 from bench.hardware.common import TIME_TOL_S, FaultKind, SensorModel, Status, require, vec
 from bench.hardware.truth import Truth
+from bench.jit import njit
 
 # 95th percentile of the chi distribution with 3 dof: sqrt(scipy.stats.chi2.ppf(0.95, 3)).
 CHI3_P95 = 2.7954834829151074

@@ -28,12 +28,12 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.fsw.messages import MagnetometerReading
 from bench.hardware.common import SensorModel, Status, prox1_model, require, site_mount, vec
 from bench.hardware.truth import Truth
+from bench.jit import njit
 from bench.sim import names
 
 # μ0/4π, T m / A: CODATA 2018 μ0 = 1.25663706212e-6 N/A² (the 2019 SI no longer fixes it

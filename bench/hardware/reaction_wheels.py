@@ -37,9 +37,9 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
-from numba import njit
 
 from bench.hardware.common import RPM_RADPS, require, vec
+from bench.jit import njit
 
 
 class WheelFault(StrEnum):

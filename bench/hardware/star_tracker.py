@@ -35,7 +35,6 @@ import typing
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import R_EARTH_M
@@ -54,6 +53,7 @@ from bench.hardware.common import (
     vec,
 )
 from bench.hardware.truth import Truth, TruthRows
+from bench.jit import njit
 from bench.sim import names
 
 _Z = np.array([0.0, 0.0, 1.0])

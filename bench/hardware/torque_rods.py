@@ -33,10 +33,10 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
-from numba import njit
 
 from bench.astro.vector import cross3
 from bench.hardware.common import require, vec
+from bench.jit import njit
 
 
 class Saturation(StrEnum):

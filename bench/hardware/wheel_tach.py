@@ -13,11 +13,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.fsw.messages import WheelTachReading
 from bench.hardware.common import RPM_RADPS, SensorModel, Status, require
 from bench.hardware.truth import Truth, TruthRows
+from bench.jit import njit
 
 
 @dataclass(frozen=True)

@@ -34,10 +34,11 @@ from pathlib import Path
 import llvmlite.binding as llvm
 import mujoco
 import numpy as np
-from numba import njit, types
+from numba import types
 
 from bench.astro.quaternion import q_conj, q_rotate
 from bench.hardware.reaction_wheels import friction_torque, law_parameters, motor_torque
+from bench.jit import njit
 from bench.sim import gravity_kernel as gk
 from bench.sim.environment_stage import EnvironmentStage
 from bench.sim.plant import REBASE_STEPS

@@ -16,7 +16,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled, erfa_kernels
 from bench.astro.constants import MU_EARTH_M3PS2, W_EARTH_ERA_RADPS
@@ -34,6 +33,7 @@ from bench.environment.disturbances import (
 from bench.environment.eclipse import EclipseConfig, ShadowModel, sunlit_fraction
 from bench.environment.sun import sun_eci_m
 from bench.geomag.models import field_ecef_T, load_field_model
+from bench.jit import njit
 from bench.scenario.schema import Environment
 
 SLOW_PERIOD_S = 60.0

@@ -28,9 +28,11 @@ j in the body's kinematic chain, qfrc[j] += cdof_rot . (tau + (p - c_root) x F) 
 """
 
 import numpy as np
-from numba import carray, cfunc, njit, types
+from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
+
+from bench.jit import njit
 
 MAX_PLANTS = 64
 

@@ -26,10 +26,11 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from numba import cfunc, njit, types
+from numba import cfunc, types
 
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M
 from bench.astro.vector import cross3
+from bench.jit import njit
 from bench.sim import gravity_kernel as gk
 from bench.sim import names
 

@@ -17,7 +17,8 @@ direction is kept.
 import math
 
 import numpy as np
-from numba import njit
+
+from bench.jit import njit
 
 
 def bdot_gain(mean_motion_radps: float, inclination_geomag_rad: float, j_min_kgm2: float

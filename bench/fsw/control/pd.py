@@ -9,9 +9,9 @@ linear design carries over). The sign flip picks the shorter rotation.
 """
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
+from bench.jit import njit
 
 
 def attitude_rate_errors(q_eci_ref: np.ndarray, q_eci_body: np.ndarray,

@@ -8,10 +8,10 @@ when u is perpendicular to B. It is then limited to m_max per axis:
 """
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.fsw.control.bdot import _saturate
+from bench.jit import njit
 
 
 def dipole_for_torque(u_body_Nm: np.ndarray, b_body_T: np.ndarray, m_max_Am2: float,

@@ -23,7 +23,6 @@ Units are SI (rad, rad/s, N m, N m s, m, T, A m², s); quaternions scalar-first 
 import math
 
 import numpy as np
-from numba import njit
 
 from bench.astro.compiled import cross3 as _cross
 from bench.astro.compiled import q_conj as _conj
@@ -34,6 +33,7 @@ from bench.astro.compiled import q_normalize_summed as _normalize
 from bench.astro.compiled import q_rotate as _rotate
 from bench.astro.compiled import q_to_rotvec as _to_rotvec
 from bench.astro.constants import MU_EARTH_M3PS2
+from bench.jit import njit
 
 
 @njit(cache=True)

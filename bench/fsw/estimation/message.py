@@ -1,11 +1,11 @@
 """The `Estimate` message a flight software hands the bench, from its filter and navigator."""
 
 import numpy as np
-from numba import njit
 
 from bench.fsw.estimation.mag_mekf import MagMekfState
 from bench.fsw.interface import Estimate
 from bench.fsw.navigation.gps_nav import GpsNavigator
+from bench.jit import njit
 
 
 def estimate_message(st: MagMekfState | None, nav: GpsNavigator, t_s: float) -> Estimate | None:

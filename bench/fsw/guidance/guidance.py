@@ -43,7 +43,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.astro.constants import R_EARTH_M
@@ -56,6 +55,7 @@ from bench.astro.vector import cross3
 from bench.fsw.guidance.slew import SlewLimiter
 from bench.fsw.guidance.sun_exclusion import _boresight_and_cos, exclude_sun
 from bench.fsw.guidance.targets import BORESIGHT_BODY, PointingTarget, reference_attitude
+from bench.jit import njit
 
 DEG = math.pi / 180.0
 

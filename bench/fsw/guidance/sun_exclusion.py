@@ -18,11 +18,11 @@ errors (ADC-4: 3°); the output boresight is never inside κ (property test).
 import math
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled
 from bench.astro.quaternion import q_from_axis_angle, q_mul
 from bench.astro.vector import cross3
+from bench.jit import njit
 
 _DEGENERATE = math.sin(0.5 * math.pi / 180.0)
 

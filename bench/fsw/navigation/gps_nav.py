@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bench.astro import compiled, numpy_lapack
 from bench.astro.constants import J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M, W_EARTH_ERA_RADPS
@@ -26,6 +25,7 @@ from bench.astro.frames import (
     w_ecef_eci_radps,
 )
 from bench.astro.time import Epoch
+from bench.jit import njit
 
 # The "iau2006" Earth model (ERFA c2t06a: ~50 µs when hot, ~200 µs in the loop, where its
 # nutation series falls out of the caches between fixes) in full at whole multiples of this,
