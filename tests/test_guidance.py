@@ -311,3 +311,44 @@ def test_compiled_brake_is_the_numpy_arithmetic():
         assert np.array_equal(got, w if want is None else want)
         capped += is_capped
     assert capped > 500  # the cap acted on ~4 % of them
+
+
+def test_the_compiled_hold_is_the_guidance_steps_bit_for_bit():
+    """`Guidance._hold` (one compiled call) against `_step` alone, over three orbits of an
+    LVLH hold with the Sun in the orbit plane, so the nadir boresight meets the keep-out once
+    an orbit: the hold path, and its fallback to `_step` on the slides, brakes and returns,
+    give the same commands to the bit."""
+    mu, a = 3.986004418e14, 6.878e6
+    n = math.sqrt(mu / a ** 3)
+    tilt = q_from_rotvec([51.6 * DEG, 0.0, 0.0])
+    sun_far = 1.496e11 * q_rotate(tilt, [math.cos(0.3), math.sin(0.3), 0.0])
+
+    def geometry(t):
+        r = a * q_rotate(tilt, [math.cos(n * t), math.sin(n * t), 0.0])
+        v = a * n * q_rotate(tilt, [-math.sin(n * t), math.cos(n * t), 0.0])
+        return r, v, _unit(sun_far - r), None
+
+    held, general = (Guidance(GuidanceConfig(), PointingTarget("lvlh")) for _ in range(2))
+    general._hold = lambda *args: None
+    hold, taken = held._hold, []
+
+    def counted(*args):
+        out = hold(*args)
+        taken.append(out is not None)
+        return out
+
+    held._hold = counted
+    q0 = reference_attitude(PointingTarget("lvlh"), *geometry(0.0)[:2])
+    flags = set()
+    for k in range(3 * int(2 * math.pi / n)):
+        a_out = held.step(float(k), 1.0, q0, geometry)
+        b_out = general.step(float(k), 1.0, q0, geometry)
+        for x, y in zip((a_out.q_eci_cmd, a_out.w_cmd_eci_radps, a_out.wdot_cmd_eci_radps2),
+                        (b_out.q_eci_cmd, b_out.w_cmd_eci_radps, b_out.wdot_cmd_eci_radps2),
+                        strict=True):
+            assert x.tobytes() == y.tobytes(), k
+        assert (a_out.slewing, a_out.excluding, a_out.alarm) == \
+            (b_out.slewing, b_out.excluding, b_out.alarm)
+        flags.add((a_out.slewing, a_out.excluding))
+    assert {(False, False), (True, True)} <= flags  # holds, and slides round the cone
+    assert 0.5 * len(taken) < sum(taken) < len(taken)  # the hold path, and its fallbacks

@@ -27,6 +27,9 @@
    reached the edge at full rate, the projection stopped it there in one cycle, and the
    spacecraft overshot into the cone (fine_sun_exclusion_v1 seeds 61, 64: 6.5 and 4.1 deg).
 
+The usual cycle — an LVLH target held, none of the above under way — is one compiled call
+with the same arithmetic (`Guidance._hold`; bit for bit, tests/test_guidance.py).
+
 Independent monitor (ADC-5.1): the sun sensor on the nadir face, beside the imagers, reads the
 cosine of the Sun's angle to the boresight plus the Earth's albedo. The guidance subtracts the
 albedo it predicts (the sensor's model, docs/hardware.md, from the onboard attitude, position
@@ -125,8 +128,10 @@ class Guidance:
                 and self.q_cmd is not None:
             self.q_clear = self.q_cmd
 
-    def _target_at(self, t_s: float, geometry: Geometry) -> tuple[np.ndarray, bool]:
-        r, v, sun, los = geometry(t_s)
+    def _target_at(self, at: tuple) -> tuple[np.ndarray, bool]:
+        """The target's attitude from the geometry at an instant (``geometry(t)``'s answer),
+        out of the keep-out, and whether the keep-out moved it."""
+        r, v, sun, los = at
         if self.alarm_since is not None and self.q_clear is not None:
             q = self.q_clear
         elif self.target.kind == "lvlh":  # the usual case in one compiled call
@@ -174,8 +179,40 @@ class Guidance:
 
     def step(self, t_s: float, dt_s: float, q_eci_est: np.ndarray, geometry: Geometry
              ) -> GuidanceOutput:
-        q0, excl = self._target_at(t_s, geometry)
-        q1, _ = self._target_at(t_s + dt_s, geometry)
+        """This cycle's command: the geometry asked for at t, t + dt and t again, then the
+        hold of an LVLH target in one compiled call (`_hold`) when nothing else is under way,
+        else the steps of the module's header (`_step`)."""
+        at0, at1 = geometry(t_s), geometry(t_s + dt_s)
+        sun = geometry(t_s)[2]
+        held = self._hold(at0, at1, sun, dt_s)
+        return held if held is not None else self._step(dt_s, q_eci_est, at0, at1, sun)
+
+    def _hold(self, at0: tuple, at1: tuple, sun: np.ndarray, dt_s: float
+              ) -> GuidanceOutput | None:
+        """`_step` where it holds an LVLH target — a command there already, no slew, slide,
+        brake or alarm under way, the target outside the keep-out at both instants and its
+        rate within the slew rate — in one call (`_held`: the same arithmetic); None where
+        `_step` would take any other branch (nothing changed then)."""
+        c = self.c
+        if self.q_cmd is None or self._q_tgt_prev is None or self._braking or \
+                self.alarm_since is not None or self.target.kind != "lvlh" or \
+                compiled.norm(self.limiter.e_tgt) != 0.0:  # (the limiter's own test)
+            return None
+        ok, q, w = _held(at0[0], at0[1], at0[2], at1[0], at1[1], at1[2], sun,
+                         self.target.q_fixed, BORESIGHT_BODY, self.q_cmd, self.w_cmd,
+                         self._q_tgt_prev, dt_s, c.slew_rate_radps, c.slew_accel_radps2,
+                         c.keep_out_rad, math.cos(c.keep_out_rad))
+        if not ok:
+            return None
+        self._q_tgt_prev = self.q_cmd = q
+        self.w_cmd = w
+        self._slide_sign = 0
+        return GuidanceOutput(q, w, np.zeros(3), False, False, False)
+
+    def _step(self, dt_s: float, q_eci_est: np.ndarray, at0: tuple, at1: tuple,
+              sun: np.ndarray) -> GuidanceOutput:
+        q0, excl = self._target_at(at0)
+        q1, _ = self._target_at(at1)
         w_tgt_eci = _rate_between(q0, q1, dt_s)
         # a target moving faster than the slew rate (the keep-out edge swept round during a
         # near-crossing of the Sun) is chased by the limiter alone, without its rate
@@ -193,7 +230,6 @@ class Guidance:
             self.limiter.reset(_advanced(self.q_cmd, self.w_cmd, dt_s), q0, keep_speed=True)
         self._q_tgt_prev = q0
         q, w, wdot = self.limiter.step(q0, w_tgt_eci, dt_s)
-        sun = geometry(t_s)[2]
         q_next = _advanced(q, w, dt_s)  # where the limiter's step takes it
         sliding = self.q_cmd is not None and self._inside(q_next, sun) and \
             not self._inside(self.q_cmd, sun, tol=1e-6)  # on the edge counts as outside
@@ -232,6 +268,37 @@ def _lvlh_target(r_eci_m, v_eci_mps, q_lvlh_body, boresight_body, sun_eci_unit):
     the Sun (`sun_exclusion.exclude_sun`'s test) in one compiled call, the same doubles."""
     q = compiled.lvlh_attitude(r_eci_m, v_eci_mps, q_lvlh_body)
     return q, _boresight_and_cos(q, boresight_body, sun_eci_unit)[1]
+
+
+@njit(cache=True)
+def _held(r0_eci_m, v0_eci_mps, sun0_eci_unit, r1_eci_m, v1_eci_mps, sun1_eci_unit,
+          sun_eci_unit, q_lvlh_body, boresight_body, q_cmd, w_cmd_eci_radps, q_tgt_prev, dt_s,
+          slew_rate_radps, accel_radps2, keep_out_rad, cos_keep_out):
+    """`Guidance._step`'s hold of an LVLH target with the limiter at rest, compiled: the
+    targets at t and t + dt (`_lvlh_target`) and the rate between (`_rate_between`), then
+    each test `_step` makes, in its order and with its arithmetic. Returns (ok, q, ω): ok
+    False where `_step` would take another branch — a target inside the keep-out, a rate
+    above the slew rate, a jump of the target, a step into the cone (a slide), a rate
+    change above the acceleration limit, a brake, a command inside the cone — and the
+    command (the target at t) and its rate (the target's) when it holds."""
+    q0, cos0 = _lvlh_target(r0_eci_m, v0_eci_mps, q_lvlh_body, boresight_body, sun0_eci_unit)
+    q1, cos1 = _lvlh_target(r1_eci_m, v1_eci_mps, q_lvlh_body, boresight_body, sun1_eci_unit)
+    if not (cos0 <= cos_keep_out and cos1 <= cos_keep_out):  # (as `_target_at`'s test)
+        return False, q0, q0
+    w = _rate_between(q0, q1, dt_s)
+    if compiled.norm(w) > slew_rate_radps or compiled.norm(compiled.error_rotvec(
+            q_tgt_prev, q0)) > 2.0 * slew_rate_radps * dt_s:
+        return False, q0, w
+    q_next = _advanced(q0, w, dt_s)
+    if _boresight_and_cos(q_next, boresight_body, sun_eci_unit)[1] > cos_keep_out and not \
+            _boresight_and_cos(q_cmd, boresight_body, sun_eci_unit)[1] > cos_keep_out + 1e-6:
+        return False, q0, w
+    if compiled.norm(w - w_cmd_eci_radps) > 1.05 * accel_radps2 * dt_s:
+        return False, q0, w
+    capped, _ = _braked(q0, w, sun_eci_unit, boresight_body, accel_radps2, keep_out_rad)
+    if capped or not _boresight_and_cos(q0, boresight_body, sun_eci_unit)[1] <= cos_keep_out:
+        return False, q0, w
+    return True, q0, w
 
 
 @njit(cache=True)
