@@ -9,7 +9,8 @@ of every module of its package it imports, directly or through others: an edit o
 them compiles them afresh at the next run (~40 s for a whole closed-loop run's kernels), an
 edit elsewhere does not. The module's directories for earlier sources are removed.
 
-The directories are under ``$NUMBA_CACHE_DIR`` if set, else ``<package>/__pycache__/numba``.
+The directories are under ``$NUMBA_CACHE_DIR`` if set, else ``<package>/__pycache__/numba``
+(``~/.cache/prox1-bench/numba`` if that cannot be written).
 Imports are read from the source text (lines starting ``from X import`` / ``import X``,
 inside functions too); a line that only looks like one (in a docstring) can add a source to
 the hash, never drop one.
@@ -46,17 +47,27 @@ def njit(**options):
 @cache
 def cache_dir(py_file: str) -> Path:
     """The cache directory of the kernels in ``py_file``: ``<base>/<module>-<path hash>-<source
-    hash>``, made (and the module's others, for earlier sources, removed) at first use."""
+    hash>``, made (and the module's others, for earlier sources, removed) at first use. The
+    base is ``$NUMBA_CACHE_DIR``, else the package's ``__pycache__/numba``, or where that
+    cannot be written (an installed package) ``~/.cache/prox1-bench/numba``."""
     path = Path(py_file).resolve()
-    base = Path(os.environ.get("NUMBA_CACHE_DIR") or PACKAGE_DIR / "__pycache__" / "numba")
     prefix = f"{path.stem}-{hashlib.sha1(str(path).encode()).hexdigest()[:8]}-"
-    here = base / (prefix + source_key(path)[:16])
-    if not here.exists():
-        for old in base.glob(prefix + "*"):
-            if old != here:  # made meanwhile by another process of the same sources
-                shutil.rmtree(old, ignore_errors=True)
-        here.mkdir(parents=True, exist_ok=True)
-    return here
+    name = prefix + source_key(path)[:16]
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    bases = [Path(env)] if env else [PACKAGE_DIR / "__pycache__" / "numba",
+                                     Path.home() / ".cache" / "prox1-bench" / "numba"]
+    for base in bases:
+        here = base / name
+        try:
+            if not here.exists():
+                for old in base.glob(prefix + "*"):
+                    if old != here:  # made meanwhile by another process of the same sources
+                        shutil.rmtree(old, ignore_errors=True)
+                here.mkdir(parents=True, exist_ok=True)
+            return here
+        except OSError:
+            continue
+    return here  # none writable: numba finds no cache there and compiles in each process
 
 
 def source_key(path: Path) -> str:

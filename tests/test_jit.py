@@ -88,3 +88,14 @@ def test_every_bench_kernel_is_cached_through_bench_jit():
               if re.search(r"^from numba import .*\bnjit\b|numba\.njit\(", p.read_text(), re.M)
               and p.name != "jit.py"]
     assert direct == []
+
+
+def test_an_unwritable_package_falls_back_to_the_user_cache(tmp_path, monkeypatch):
+    pkg = _package(tmp_path)
+    (tmp_path / "file").write_text("")  # a directory cannot be made under a file
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(jit, "PACKAGE_DIR", tmp_path / "file" / "bench")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    here = jit.cache_dir(str(pkg / "kernel.py"))
+    assert here.parent == tmp_path / "home" / ".cache" / "prox1-bench" / "numba"
+    assert here.is_dir()
