@@ -41,7 +41,10 @@ DEG = 180.0 / math.pi  # rad -> deg
 RPM = 60.0 / (2.0 * math.pi)  # rad/s -> rpm
 SUN_EXCLUSION_DEG = 15.0  # ADC-5 (DESIGN §2)
 WHEEL_CAPACITY_NMS = 0.1  # paper Table X: 0.1 N m s per wheel
-MAX_POINTS = 20_000  # per plotted line; longer series are min/max decimated (peaks kept)
+# Per plotted line; longer series are min/max decimated (peaks kept). 3,000 points are 1,500
+# buckets across a panel ~950 px wide: each pixel column still holds its samples' extremes,
+# and Agg draws the plots in half the time of 20,000 points (a 3 h run at 1 s records 10,801)
+MAX_POINTS = 3_000
 
 # metric name -> the plot (file stem under plots/) whose quantity it measures
 METRIC_PLOTS: dict[str, str] = {
