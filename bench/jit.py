@@ -99,12 +99,21 @@ def imported_files(path: Path) -> set[Path]:
 @cache
 def _imports_of(path: Path) -> tuple[Path, ...]:
     """The source files of the bench's modules, and of those of the package holding
-    ``path``, that the imports in ``path`` name (`_roots`)."""
-    roots, names = _roots(path)
+    ``path``, that the imports in ``path`` name (`_roots`; relative imports resolved against
+    the file's package)."""
+    roots, names, package = _roots(path)
     found = []
     for statement in _import_statements(path.read_text(encoding="utf-8")):
         words = statement.replace(",", " ").replace("(", " ").replace(")", " ").split()
-        if len(words) < 2 or words[1].split(".")[0] not in names:
+        if len(words) < 2:
+            continue
+        if words[0] == "from" and words[1].startswith("."):  # from .m import a / from .. import b
+            dots = len(words[1]) - len(words[1].lstrip("."))
+            base = package[:len(package) - dots + 1] if dots <= len(package) else None
+            if not base:
+                continue
+            words[1] = ".".join(base + [words[1][dots:]] * bool(words[1][dots:]))
+        if words[1].split(".")[0] not in names:
             continue
         if words[0] == "from":  # from M import a, b [as c]: M, and a and b if submodules
             found += _module_files(words[1], roots)
@@ -121,27 +130,27 @@ def _imports_of(path: Path) -> tuple[Path, ...]:
 
 
 def _import_statements(text: str):
-    """The import statements in the text, each on one line (parentheses and backslashes
-    joined)."""
+    """The import statements in the text, each on one line (comments dropped, parentheses
+    and backslashes joined)."""
     lines = iter(text.splitlines())
     for line in lines:
-        s = line.strip()
+        s = line.split("#")[0].strip()
         if not (s.startswith("from ") or s.startswith("import ")):
             continue
         while s.endswith("\\") or ("(" in s and ")" not in s):
-            s = s.rstrip("\\") + " " + next(lines, ")").strip()
-        yield s.split("#")[0]
+            s = s.rstrip("\\") + " " + next(lines, ")").split("#")[0].strip()
+        yield s
 
 
-def _roots(path: Path) -> tuple[tuple[Path, ...], set[str]]:
-    """Where the imports of ``path`` are looked for, and the top-level names followed: the
-    directory holding its outermost package and that package's name (none if it is in
-    none), and the bench's."""
-    top, name = path.parent, None
+def _roots(path: Path) -> tuple[tuple[Path, ...], set[str], list[str]]:
+    """Where the imports of ``path`` are looked for, the top-level names followed, and the
+    file's package as a list of names: the directory holding its outermost package and
+    that package's name (none if it is in none), and the bench's."""
+    top, package = path.parent, []
     while (top / "__init__.py").exists():
-        top, name = top.parent, top.name
-    roots = (top, PACKAGE_DIR.parent) if name else (PACKAGE_DIR.parent,)
-    return tuple(dict.fromkeys(roots)), {PACKAGE_DIR.name, name} - {None}
+        top, package = top.parent, [top.name] + package
+    roots = (top, PACKAGE_DIR.parent) if package else (PACKAGE_DIR.parent,)
+    return tuple(dict.fromkeys(roots)), {PACKAGE_DIR.name, *package[:1]}, package
 
 
 @cache

@@ -58,6 +58,20 @@ def test_imported_files_follow_the_package_transitively(tmp_path):
     assert jit.PACKAGE_DIR / "jit.py" in files  # from bench.jit import njit
 
 
+def test_relative_imports_and_commented_lines_are_followed(tmp_path):
+    pkg = _package(tmp_path)
+    (pkg / "sub").mkdir()
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "rel.py").write_text(
+        "from .. import other  # a comment\n"
+        "from ..helper import (  # the helper\n"
+        "    value,  # its kernel\n"
+        ")\n")
+    files = jit.imported_files(pkg / "sub" / "rel.py")
+    assert {p.relative_to(pkg).as_posix() for p in files if pkg in p.parents} == {
+        "sub/rel.py", "__init__.py", "other.py", "helper.py"}
+
+
 def test_key_changes_with_a_callee_not_with_an_unrelated_module(tmp_path):
     pkg = _package(tmp_path)
     key = jit.source_key(pkg / "kernel.py")
