@@ -34,6 +34,8 @@ def njit(**options):
         return numba.njit(**options)
 
     def decorate(func):
+        if not os.path.isfile(func.__code__.co_filename):  # a notebook cell: numba's own way
+            return numba.njit(**options)(func)
         saved = numba.config.CACHE_DIR  # read when the dispatcher's cache is set up
         numba.config.CACHE_DIR = str(cache_dir(func.__code__.co_filename))
         try:

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from bench import jit
 
 HELPER = """
@@ -113,3 +115,14 @@ def test_an_unwritable_package_falls_back_to_the_user_cache(tmp_path, monkeypatc
     here = jit.cache_dir(str(pkg / "kernel.py"))
     assert here.parent == tmp_path / "home" / ".cache" / "prox1-bench" / "numba"
     assert here.is_dir()
+
+
+def test_a_kernel_without_a_source_file_is_left_to_numba():
+    """Code from a string has no file to hash: numba's own handling (it compiles without a
+    cache, and refuses ``cache=True`` with its own message)."""
+    namespace = {"njit": jit.njit}
+    exec(compile("@njit(cache=False)\ndef f():\n    return 3\n", "<cell>", "exec"), namespace)
+    assert namespace["f"]() == 3
+    with pytest.raises(RuntimeError, match="no locator available"):
+        exec(compile("@njit(cache=True)\ndef g():\n    return 4\n", "<cell>", "exec"),
+             namespace)
